@@ -1,0 +1,12 @@
+//! rheograsp: rheological objects (clay, dough, Japanese sweets, tofu) as
+//! finite-element models with the parallel five-element rheology of
+//! Z. Wang's thesis *Modeling and parameter estimation of rheological objects
+//! for simultaneous reproduction of force and deformation* (2010).
+//!
+//! The physics modules (`rheology`, `material`, `mesh`, `fem`, `trial`) know
+//! nothing of any middleware; a simulation step is an explicit function of
+//! state, parameters and inputs.
+
+pub mod mesh;
+pub mod rheology;
+pub mod output;

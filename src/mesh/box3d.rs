@@ -1,0 +1,1 @@
+//! Structured boxes split into tetrahedra.

@@ -1,0 +1,1 @@
+//! Polygon outlines meshed by constrained Delaunay triangulation (spade).

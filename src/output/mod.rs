@@ -1,0 +1,4 @@
+//! Output writers: plots, VTK.
+
+pub mod plot;
+pub mod vtk;

@@ -1,0 +1,1 @@
+//! SVG plots of force curves and shapes.

@@ -1,0 +1,1 @@
+//! VTK XML (.vtu + .pvd) export for ParaView.

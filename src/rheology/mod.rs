@@ -1,0 +1,1 @@
+//! 1D physically-based models (thesis chapter 2).
