@@ -7,6 +7,10 @@
 //! nothing of any middleware; a simulation step is an explicit function of
 //! state, parameters and inputs.
 
+pub mod fem;
+pub mod linalg;
+pub mod material;
 pub mod mesh;
-pub mod rheology;
 pub mod output;
+pub mod rheology;
+pub mod trial;

@@ -7,10 +7,10 @@
 //! positive. [`Mesh::validate`] rejects out-of-range ids, repeated ids and
 //! degenerate or inverted elements.
 
-mod simplex;
 pub mod box3d;
 pub mod gmsh;
 pub mod polygon;
+mod simplex;
 pub mod structured;
 
 pub use simplex::{det, inverse, signed_measure, simplex_gradients, SimplexGeometry};
@@ -113,7 +113,10 @@ impl<const D: usize> Mesh<D> {
 
     /// Named node set, empty if absent.
     pub fn node_set(&self, name: &str) -> &[usize] {
-        self.node_sets.get(name).map(|v| v.as_slice()).unwrap_or(&[])
+        self.node_sets
+            .get(name)
+            .map(|v| v.as_slice())
+            .unwrap_or(&[])
     }
 
     /// Stores a node set (sorted, deduplicated).
@@ -187,7 +190,10 @@ impl<const D: usize> Mesh<D> {
                     });
                 }
                 if ids[..a].contains(&n) {
-                    return Err(MeshError::RepeatedNode { element: e, node: n });
+                    return Err(MeshError::RepeatedNode {
+                        element: e,
+                        node: n,
+                    });
                 }
             }
             let x = self.element_positions(e);

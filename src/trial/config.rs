@@ -1,0 +1,379 @@
+//! The trial file (TOML) and its resolution into model, protocol and
+//! integrator settings. Every field: unit, valid range, default.
+
+use crate::fem::{MassLumping, ModelOptions, StrainMeasure};
+use crate::material::presets::Preset;
+use crate::material::{FiveElement, MaterialPresets, PlaneMode, PresetError};
+use crate::mesh::structured::DiagonalPattern;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+pub use super::protocol::{IntegratorKind, IntegratorSettings, ProtocolSpec, PushMode};
+
+/// A trial file.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrialConfig {
+    /// Trial name (used in plot titles). Required.
+    pub name: String,
+    /// Free text.
+    #[serde(default)]
+    pub description: String,
+    pub object: ObjectConfig,
+    pub material: MaterialConfig,
+    pub protocol: ProtocolSpec,
+    #[serde(default)]
+    pub integrator: IntegratorSettings,
+    #[serde(default)]
+    pub output: OutputConfig,
+}
+
+/// Object outline.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ShapeKind {
+    /// A `width × height` rectangle meshed `mesh = [nx, ny]`.
+    Rectangle,
+    /// A closed polygon `outline` meshed by constrained Delaunay triangulation.
+    Polygon,
+}
+
+/// `[object]`: geometry, mass and mesh of the object.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObjectConfig {
+    /// "rectangle" (default) or "polygon".
+    #[serde(default = "default_shape")]
+    pub shape: ShapeKind,
+    /// Width W (m), > 0. For a polygon, taken from its bounding box if absent.
+    #[serde(default)]
+    pub width: Option<f64>,
+    /// Height H (m), > 0. For a polygon, taken from its bounding box if absent.
+    #[serde(default)]
+    pub height: Option<f64>,
+    /// Thickness T (m), > 0: the 2D model's h (Eq. 3.5). Required.
+    pub thickness: f64,
+    /// Mass (kg), > 0; density = mass / (area · thickness). Required.
+    pub mass: f64,
+    /// Rectangle divisions [nx, ny], each ≥ 1. Default [4, 4] (thesis 5.1).
+    #[serde(default = "default_mesh")]
+    pub mesh: [usize; 2],
+    /// Diagonal pattern of the rectangle's cells. Default "symmetric".
+    #[serde(default)]
+    pub pattern: DiagonalPattern,
+    /// Polygon vertices [[x, y], …] (m), closed implicitly, origin at the
+    /// bottom-left of the bounding box preferred.
+    #[serde(default)]
+    pub outline: Option<Vec<[f64; 2]>>,
+    /// Polygon meshing: maximum triangle area (m²), > 0. Default: area/64.
+    #[serde(default)]
+    pub max_area: Option<f64>,
+    /// Polygon meshing: minimum angle (degrees), (0, 33]. Default 25.
+    #[serde(default)]
+    pub min_angle: Option<f64>,
+    /// "strain" (plane strain, default, Eq. 3.3) or "stress".
+    #[serde(default)]
+    pub plane: PlaneMode,
+    /// "lumped" (default) or "consistent" mass matrix.
+    #[serde(default)]
+    pub mass_matrix: MassLumping,
+    /// "cauchy" (default).
+    #[serde(default)]
+    pub strain: StrainMeasure,
+    /// Gravity (m/s²) along −y, ≥ 0. Default 0 (off, as in the protocol trials).
+    #[serde(default)]
+    pub gravity: f64,
+}
+
+fn default_shape() -> ShapeKind {
+    ShapeKind::Rectangle
+}
+
+fn default_mesh() -> [usize; 2] {
+    [4, 4]
+}
+
+/// `[material]`: a preset name, a preset file, or inline values.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+#[allow(non_snake_case)]
+pub struct MaterialConfig {
+    /// Name of a shipped preset (`rheograsp materials`) or of a table in `file`.
+    #[serde(default)]
+    pub preset: Option<String>,
+    /// A presets file (same format as config/materials.toml), relative to
+    /// the trial file.
+    #[serde(default)]
+    pub file: Option<PathBuf>,
+    /// Inline values (all of gamma, E1, E2, c1, c2, c3; alpha1/2 default 0).
+    #[serde(default)]
+    pub gamma: Option<f64>,
+    #[serde(default)]
+    pub E1: Option<f64>,
+    #[serde(default)]
+    pub E2: Option<f64>,
+    #[serde(default)]
+    pub c1: Option<f64>,
+    #[serde(default)]
+    pub c2: Option<f64>,
+    #[serde(default)]
+    pub c3: Option<f64>,
+    #[serde(default)]
+    pub alpha1: Option<f64>,
+    #[serde(default)]
+    pub alpha2: Option<f64>,
+}
+
+/// `[output]`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OutputConfig {
+    /// Interval between rows of forces.csv (s), > 0. Default 0.1.
+    #[serde(default = "default_sample")]
+    pub sample_interval: f64,
+    /// Extra instants (s) whose shapes go into shapes.json as "t=<value>".
+    #[serde(default)]
+    pub extra_instants: Vec<f64>,
+}
+
+fn default_sample() -> f64 {
+    0.1
+}
+
+impl Default for OutputConfig {
+    fn default() -> Self {
+        Self {
+            sample_interval: default_sample(),
+            extra_instants: Vec::new(),
+        }
+    }
+}
+
+/// Errors in a trial file; each names the file and the field.
+#[derive(Debug, thiserror::Error)]
+pub enum TrialError {
+    #[error("{file}: cannot read: {source}")]
+    Io {
+        file: String,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{file}: {message}")]
+    Parse { file: String, message: String },
+    #[error("{file}: field '{field}': {message}")]
+    Field {
+        file: String,
+        field: String,
+        message: String,
+    },
+    #[error("{file}: [material]: {source}")]
+    Preset {
+        file: String,
+        #[source]
+        source: PresetError,
+    },
+    #[error("{file}: mesh: {message}")]
+    Mesh { file: String, message: String },
+}
+
+/// A trial with everything resolved: the parameters actually used.
+#[derive(Debug, Clone)]
+pub struct ResolvedTrial {
+    pub file: String,
+    pub config: TrialConfig,
+    pub material: FiveElement,
+    /// Name of the preset used, or "inline".
+    pub material_name: String,
+    pub model_options: ModelOptions,
+}
+
+/// Reads and validates a trial file.
+pub fn load_trial(path: &Path) -> Result<ResolvedTrial, TrialError> {
+    let file = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|source| TrialError::Io {
+        file: file.clone(),
+        source,
+    })?;
+    let config: TrialConfig = toml::from_str(&text).map_err(|e| TrialError::Parse {
+        file: file.clone(),
+        message: e.to_string(),
+    })?;
+    resolve(config, &file, path.parent().unwrap_or(Path::new(".")))
+}
+
+fn field_err(file: &str, field: &str, message: String) -> TrialError {
+    TrialError::Field {
+        file: file.to_string(),
+        field: field.to_string(),
+        message,
+    }
+}
+
+fn positive(file: &str, field: &str, v: f64, unit: &str) -> Result<(), TrialError> {
+    if v > 0.0 && v.is_finite() {
+        Ok(())
+    } else {
+        Err(field_err(
+            file,
+            field,
+            format!("must be > 0 {unit}, got {v}"),
+        ))
+    }
+}
+
+/// Validates a parsed trial and resolves its material.
+pub fn resolve(config: TrialConfig, file: &str, base: &Path) -> Result<ResolvedTrial, TrialError> {
+    let o = &config.object;
+    positive(file, "object.thickness", o.thickness, "m")?;
+    positive(file, "object.mass", o.mass, "kg")?;
+    if let Some(w) = o.width {
+        positive(file, "object.width", w, "m")?;
+    }
+    if let Some(h) = o.height {
+        positive(file, "object.height", h, "m")?;
+    }
+    match o.shape {
+        ShapeKind::Rectangle => {
+            if o.width.is_none() {
+                return Err(field_err(
+                    file,
+                    "object.width",
+                    "missing (required for a rectangle)".into(),
+                ));
+            }
+            if o.height.is_none() {
+                return Err(field_err(
+                    file,
+                    "object.height",
+                    "missing (required for a rectangle)".into(),
+                ));
+            }
+            if o.mesh[0] == 0 || o.mesh[1] == 0 {
+                return Err(field_err(
+                    file,
+                    "object.mesh",
+                    format!("divisions must be >= 1, got {:?}", o.mesh),
+                ));
+            }
+        }
+        ShapeKind::Polygon => {
+            if o.outline.as_ref().is_none_or(|p| p.len() < 3) {
+                return Err(field_err(
+                    file,
+                    "object.outline",
+                    "a polygon needs at least 3 vertices [[x, y], ...] (m)".into(),
+                ));
+            }
+        }
+    }
+    if !(o.gravity >= 0.0 && o.gravity.is_finite()) {
+        return Err(field_err(
+            file,
+            "object.gravity",
+            format!("must be >= 0 m/s^2, got {}", o.gravity),
+        ));
+    }
+    config
+        .protocol
+        .validate()
+        .map_err(|(field, message)| field_err(file, &format!("protocol.{field}"), message))?;
+    config
+        .integrator
+        .validate()
+        .map_err(|(field, message)| field_err(file, &format!("integrator.{field}"), message))?;
+    positive(
+        file,
+        "output.sample_interval",
+        config.output.sample_interval,
+        "s",
+    )?;
+    for (i, &t) in config.output.extra_instants.iter().enumerate() {
+        if !(t >= 0.0 && t <= config.protocol.total_time()) {
+            return Err(field_err(
+                file,
+                &format!("output.extra_instants[{i}]"),
+                format!(
+                    "{t} s lies outside the trial [0, {}] s",
+                    config.protocol.total_time()
+                ),
+            ));
+        }
+    }
+    let (material, material_name) = resolve_material(&config.material, file, base)?;
+    let model_options = ModelOptions {
+        thickness: o.thickness,
+        plane: o.plane,
+        strain: o.strain,
+        mass: o.mass_matrix,
+        gravity: o.gravity,
+    };
+    Ok(ResolvedTrial {
+        file: file.to_string(),
+        config,
+        material,
+        material_name,
+        model_options,
+    })
+}
+
+fn resolve_material(
+    m: &MaterialConfig,
+    file: &str,
+    base: &Path,
+) -> Result<(FiveElement, String), TrialError> {
+    let inline = [m.gamma, m.E1, m.E2, m.c1, m.c2, m.c3];
+    let any_inline = inline.iter().any(|v| v.is_some()) || m.alpha1.is_some() || m.alpha2.is_some();
+    let perr = |source| TrialError::Preset {
+        file: file.to_string(),
+        source,
+    };
+    let preset: Option<Preset> = match (&m.file, &m.preset) {
+        (Some(f), name) => {
+            let path = base.join(f);
+            let set = MaterialPresets::load(&path).map_err(perr)?;
+            Some(match name {
+                Some(n) => set.get(n).map_err(perr)?.clone(),
+                None => set
+                    .single(&path.display().to_string())
+                    .map_err(perr)?
+                    .clone(),
+            })
+        }
+        (None, Some(n)) => Some(MaterialPresets::shipped().get(n).map_err(perr)?.clone()),
+        (None, None) => None,
+    };
+    if let Some(p) = preset {
+        if any_inline {
+            return Err(field_err(
+                file,
+                "material",
+                "give either a preset/file or inline values, not both".into(),
+            ));
+        }
+        return Ok((p.params, p.name));
+    }
+    let names = ["gamma", "E1", "E2", "c1", "c2", "c3"];
+    let mut vals = [0.0; 6];
+    for (i, v) in inline.iter().enumerate() {
+        vals[i] = v.ok_or_else(|| {
+            field_err(
+                file,
+                &format!("material.{}", names[i]),
+                "missing (give `preset = \"name\"`, `file = \"...\"`, or all of gamma, E1, E2, c1, c2, c3)".into(),
+            )
+        })?;
+    }
+    let p = FiveElement {
+        gamma: vals[0],
+        E1: vals[1],
+        E2: vals[2],
+        c1: vals[3],
+        c2: vals[4],
+        c3: vals[5],
+        alpha1: m.alpha1.unwrap_or(0.0),
+        alpha2: m.alpha2.unwrap_or(0.0),
+    };
+    p.validate()
+        .map_err(|e| field_err(file, &format!("material.{}", e.field), e.to_string()))?;
+    Ok((p, "inline".to_string()))
+}

@@ -1,0 +1,262 @@
+//! Running a resolved trial and writing its outputs: summary.json,
+//! forces.csv, mesh.json, shapes.json and the plots. Each file is written to
+//! a temporary name in the output folder and renamed, so it appears whole or
+//! not at all; other files in the folder are left alone.
+
+use super::config::{ResolvedTrial, ShapeKind, TrialError};
+use super::protocol::{run_protocol, ProtocolError, ProtocolResult, PushMode};
+use crate::fem::FeModel;
+use crate::mesh::structured::rectangle;
+use crate::mesh::Mesh;
+use serde_json::{json, Value};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// Errors while running a trial or writing its outputs.
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    #[error(transparent)]
+    Trial(#[from] TrialError),
+    #[error("{file}: {source}")]
+    Model {
+        file: String,
+        #[source]
+        source: crate::fem::ModelError,
+    },
+    #[error("{file}: simulation failed: {source}")]
+    Protocol {
+        file: String,
+        #[source]
+        source: ProtocolError,
+    },
+    #[error("cannot write {path}: {message}")]
+    Write { path: String, message: String },
+}
+
+/// Builds the 2D mesh of a trial's object.
+pub fn build_mesh(trial: &ResolvedTrial) -> Result<Mesh<2>, TrialError> {
+    let o = &trial.config.object;
+    let mesh_err = |message: String| TrialError::Mesh {
+        file: trial.file.clone(),
+        message,
+    };
+    match o.shape {
+        ShapeKind::Rectangle => rectangle(
+            o.width.unwrap_or_default(),
+            o.height.unwrap_or_default(),
+            o.mesh[0],
+            o.mesh[1],
+            o.pattern,
+        )
+        .map_err(|e| mesh_err(e.to_string())),
+        ShapeKind::Polygon => crate::trial::polygon_mesh(trial).map_err(mesh_err),
+    }
+}
+
+/// Builds the FE model of a trial (density = mass / (area · thickness)).
+pub fn build_model(trial: &ResolvedTrial) -> Result<FeModel<2>, RunError> {
+    let mesh = build_mesh(trial)?;
+    let area = mesh.measure();
+    let o = &trial.config.object;
+    let density = o.mass / (area * o.thickness);
+    FeModel::new(
+        mesh,
+        vec![trial.material],
+        vec![density],
+        trial.model_options,
+    )
+    .map_err(|source| RunError::Model {
+        file: trial.file.clone(),
+        source,
+    })
+}
+
+/// Output of [`run_trial`].
+pub struct TrialRun {
+    pub model: FeModel<2>,
+    pub result: ProtocolResult<2>,
+    /// Seconds spent in the simulation itself.
+    pub wall_time: f64,
+    pub summary: Value,
+}
+
+/// Runs a trial (no files written).
+pub fn run_trial(trial: &ResolvedTrial, progress: impl FnMut(f64)) -> Result<TrialRun, RunError> {
+    let model = build_model(trial)?;
+    let c = &trial.config;
+    let start = Instant::now();
+    let result = run_protocol(
+        &model,
+        &c.protocol,
+        &c.integrator,
+        c.output.sample_interval,
+        &c.output.extra_instants,
+        progress,
+    )
+    .map_err(|source| RunError::Protocol {
+        file: trial.file.clone(),
+        source,
+    })?;
+    let wall_time = start.elapsed().as_secs_f64();
+    let summary = summary_json(trial, &model, &result, wall_time);
+    Ok(TrialRun {
+        model,
+        result,
+        wall_time,
+        summary,
+    })
+}
+
+fn summary_json(
+    trial: &ResolvedTrial,
+    model: &FeModel<2>,
+    r: &ProtocolResult<2>,
+    wall: f64,
+) -> Value {
+    let c = &trial.config;
+    let m = &trial.material;
+    let (lo, hi) = model.mesh.bounding_box();
+    let dt = match c.integrator.dt {
+        Some(dt) => json!(dt),
+        None => Value::Null,
+    };
+    json!({
+        "name": c.name,
+        "description": c.description,
+        "file": trial.file,
+        "dimension": 2,
+        "strain": c.object.strain,
+        "plane": c.object.plane,
+        "material": {
+            "preset": trial.material_name,
+            "gamma": m.gamma, "E1": m.E1, "E2": m.E2,
+            "c1": m.c1, "c2": m.c2, "c3": m.c3,
+            "alpha1": m.alpha1, "alpha2": m.alpha2,
+            "c1_load": m.c1 + m.alpha1, "c1_unload": m.c1 - m.alpha1,
+            "c2_load": m.c2 + m.alpha2, "c2_unload": m.c2 - m.alpha2,
+        },
+        "object": {
+            "shape": c.object.shape,
+            "width": hi[0] - lo[0],
+            "height": hi[1] - lo[1],
+            "thickness": c.object.thickness,
+            "mass": c.object.mass,
+            "area": model.mesh.measure(),
+            "density": model.densities[0],
+            "mass_matrix": c.object.mass_matrix,
+            "gravity": c.object.gravity,
+        },
+        "protocol": {
+            "push": match c.protocol.push { PushMode::Top => "top", PushMode::Center => "center" },
+            "push_width": match c.protocol.push {
+                PushMode::Top => hi[0] - lo[0],
+                PushMode::Center => c.protocol.push_width.unwrap_or(0.0),
+            },
+            "velocity": c.protocol.velocity,
+            "displacement": c.protocol.applied_displacement(),
+            "displacement_nominal": c.protocol.displacement,
+            "t_push": c.protocol.t_push,
+            "t_hold": c.protocol.t_hold,
+            "t_recover": c.protocol.t_recover,
+        },
+        "mesh": {
+            "nodes": model.mesh.n_nodes(),
+            "elements": model.mesh.n_elements(),
+            "divisions": if c.object.shape == ShapeKind::Rectangle { json!(c.object.mesh) } else { Value::Null },
+        },
+        "integrator": {
+            "name": c.integrator.name,
+            "dt": dt,
+            "dt_min": c.integrator.dt_min,
+            "omega": c.integrator.omega,
+            "steps": r.steps,
+        },
+        "output": {
+            "sample_interval": c.output.sample_interval,
+            "extra_instants": c.output.extra_instants,
+        },
+        "results": {
+            "peak_bottom_force": r.peak_bottom_force,
+            "bottom_force_end_of_hold": r.bottom_force_end_of_hold,
+            "residual_top_center": r.residual_top_center,
+            "top_center_node": r.top_center_node,
+            "wall_time": wall,
+        }
+    })
+}
+
+/// Writes `bytes` to `dir/name` atomically (temp file + rename).
+pub fn write_atomic(dir: &Path, name: &str, bytes: &[u8]) -> Result<PathBuf, RunError> {
+    let path = dir.join(name);
+    let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
+    let werr = |e: std::io::Error| RunError::Write {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    };
+    {
+        let mut f = std::fs::File::create(&tmp).map_err(werr)?;
+        f.write_all(bytes).map_err(werr)?;
+        f.sync_all().map_err(werr)?;
+    }
+    std::fs::rename(&tmp, &path).map_err(|e| {
+        let _ = std::fs::remove_file(&tmp);
+        werr(e)
+    })?;
+    Ok(path)
+}
+
+fn positions_json(p: &[nalgebra::SVector<f64, 2>]) -> Value {
+    Value::Array(p.iter().map(|q| json!([q[0], q[1]])).collect())
+}
+
+/// Writes every output of a run into `dir` (created if missing).
+pub fn write_outputs(
+    dir: &Path,
+    trial: &ResolvedTrial,
+    run: &TrialRun,
+) -> Result<Vec<PathBuf>, RunError> {
+    std::fs::create_dir_all(dir).map_err(|e| RunError::Write {
+        path: dir.display().to_string(),
+        message: e.to_string(),
+    })?;
+    let r = &run.result;
+    let mesh = &run.model.mesh;
+    let mut written = Vec::new();
+    let pretty = |v: &Value| serde_json::to_vec_pretty(v).expect("JSON values serialize");
+    written.push(write_atomic(dir, "summary.json", &pretty(&run.summary))?);
+
+    let mut csv = String::from("t,bottom_force,pusher_force\n");
+    for i in 0..r.t.len() {
+        csv.push_str(&format!(
+            "{},{},{}\n",
+            r.t[i], r.bottom_force[i], r.pusher_force[i]
+        ));
+    }
+    written.push(write_atomic(dir, "forces.csv", csv.as_bytes())?);
+
+    let mesh_json = json!({
+        "nodes": positions_json(&mesh.nodes),
+        "elements": mesh.element_iter().map(|e| json!(e)).collect::<Vec<_>>(),
+        "bottom": r.bottom_nodes,
+        "top": r.pushed_nodes,
+        "top_all": mesh.node_set("top"),
+    });
+    written.push(write_atomic(dir, "mesh.json", &pretty(&mesh_json))?);
+
+    let mut shapes = serde_json::Map::new();
+    for (name, t, pos) in &r.shapes {
+        shapes.insert(
+            name.clone(),
+            json!({"t": t, "positions": positions_json(pos)}),
+        );
+    }
+    written.push(write_atomic(
+        dir,
+        "shapes.json",
+        &pretty(&Value::Object(shapes)),
+    )?);
+
+    written.extend(crate::trial::plots::write_trial_plots(dir, trial, run)?);
+    Ok(written)
+}
