@@ -124,17 +124,21 @@ fn cmd_trial(file: PathBuf, out: PathBuf, quiet: bool) -> Result<()> {
 }
 
 fn cmd_materials() -> Result<()> {
+    use std::io::Write;
     let presets = MaterialPresets::shipped();
-    println!(
+    let mut out = std::io::stdout().lock();
+    writeln!(
+        out,
         "{:<22} {:>7} {:>11} {:>11} {:>11} {:>11} {:>7} {:>11} {:>11}  source",
         "name", "gamma", "E1 [Pa]", "E2 [Pa]", "c1 [Pa s]", "c2 [Pa s]", "c3", "alpha1", "alpha2"
-    );
+    )?;
     for p in presets.presets.values() {
         let m = &p.params;
-        println!(
+        writeln!(
+            out,
             "{:<22} {:>7.4} {:>11.4e} {:>11.4e} {:>11.4e} {:>11.4e} {:>7.1} {:>11.4e} {:>11.4e}  {}",
             p.name, m.gamma, m.E1, m.E2, m.c1, m.c2, m.c3, m.alpha1, m.alpha2, p.source
-        );
+        )?;
     }
     Ok(())
 }
@@ -233,6 +237,13 @@ fn main() -> ExitCode {
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
+            // a closed pipe (e.g. `rheograsp materials | head`) is not an error
+            if e.chain().any(|c| {
+                c.downcast_ref::<std::io::Error>()
+                    .is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe)
+            }) {
+                return ExitCode::SUCCESS;
+            }
             eprintln!("error: {e:#}");
             ExitCode::FAILURE
         }

@@ -36,6 +36,10 @@ pub enum ShapeKind {
     Rectangle,
     /// A closed polygon `outline` meshed by constrained Delaunay triangulation.
     Polygon,
+    /// A triangle mesh read from `mesh_file`: a `mesh.json` as rheograsp
+    /// writes it (`nodes`, `elements`, optional `bottom`/`top` node ids) or a
+    /// Gmsh MSH 4.1 file (physical groups "bottom"/"top").
+    Mesh,
 }
 
 /// `[object]`: geometry, mass and mesh of the object.
@@ -65,6 +69,9 @@ pub struct ObjectConfig {
     /// bottom-left of the bounding box preferred.
     #[serde(default)]
     pub outline: Option<Vec<[f64; 2]>>,
+    /// Mesh file for `shape = "mesh"` (relative to the trial file).
+    #[serde(default)]
+    pub mesh_file: Option<PathBuf>,
     /// Polygon meshing: maximum triangle area (m²), > 0. Default: area/64.
     #[serde(default)]
     pub max_area: Option<f64>,
@@ -180,6 +187,8 @@ pub enum TrialError {
 #[derive(Debug, Clone)]
 pub struct ResolvedTrial {
     pub file: String,
+    /// Folder of the trial file (relative paths in it are resolved here).
+    pub base: PathBuf,
     pub config: TrialConfig,
     pub material: FiveElement,
     /// Name of the preset used, or "inline".
@@ -256,6 +265,15 @@ pub fn resolve(config: TrialConfig, file: &str, base: &Path) -> Result<ResolvedT
                 ));
             }
         }
+        ShapeKind::Mesh => {
+            if o.mesh_file.is_none() {
+                return Err(field_err(
+                    file,
+                    "object.mesh_file",
+                    "missing (required for shape = \"mesh\")".into(),
+                ));
+            }
+        }
         ShapeKind::Polygon => {
             if o.outline.as_ref().is_none_or(|p| p.len() < 3) {
                 return Err(field_err(
@@ -308,6 +326,7 @@ pub fn resolve(config: TrialConfig, file: &str, base: &Path) -> Result<ResolvedT
         gravity: o.gravity,
     };
     Ok(ResolvedTrial {
+        base: base.to_path_buf(),
         file: file.to_string(),
         config,
         material,

@@ -51,6 +51,7 @@ pub fn build_mesh(trial: &ResolvedTrial) -> Result<Mesh<2>, TrialError> {
         )
         .map_err(|e| mesh_err(e.to_string())),
         ShapeKind::Polygon => crate::trial::polygon_mesh(trial).map_err(mesh_err),
+        ShapeKind::Mesh => crate::trial::file_mesh(trial).map_err(mesh_err),
     }
 }
 

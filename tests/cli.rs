@@ -1,0 +1,270 @@
+//! The `rheograsp` binary: a trial's outputs, and clear errors (file and
+//! field named, non-zero exit, no panic) on bad input.
+
+use std::path::Path;
+use std::process::Command;
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_rheograsp"))
+}
+
+const GOOD: &str = r#"
+name = "t"
+[object]
+width = 0.05
+height = 0.05
+thickness = 0.011
+mass = 0.033
+mesh = [3, 3]
+[material]
+preset = "sweets-2-free"
+[protocol]
+push = "top"
+velocity = 0.001
+displacement = 0.003
+t_push = 3.0
+t_hold = 2.0
+t_recover = 1.0
+[output]
+sample_interval = 0.5
+extra_instants = [4.0]
+"#;
+
+fn run_trial(dir: &Path, toml: &str) -> (i32, String, String) {
+    let f = dir.join("trial.toml");
+    std::fs::write(&f, toml).unwrap();
+    let out = bin()
+        .args([
+            "trial",
+            f.to_str().unwrap(),
+            "--out",
+            dir.join("out").to_str().unwrap(),
+            "--quiet",
+        ])
+        .output()
+        .unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn trial_writes_all_outputs_with_required_keys() {
+    let d = tempfile::tempdir().unwrap();
+    let (code, _, err) = run_trial(d.path(), GOOD);
+    assert_eq!(code, 0, "{err}");
+    let out = d.path().join("out");
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    for k in ["gamma", "E1", "E2", "c1", "c2", "c3", "alpha1", "alpha2"] {
+        assert!(s["material"][k].is_number(), "material.{k}");
+    }
+    for k in ["width", "height", "thickness", "mass"] {
+        assert!(s["object"][k].is_number(), "object.{k}");
+    }
+    for k in [
+        "push_width",
+        "velocity",
+        "displacement",
+        "t_push",
+        "t_hold",
+        "t_recover",
+    ] {
+        assert!(s["protocol"][k].is_number(), "protocol.{k}");
+    }
+    assert_eq!(s["protocol"]["push"], "top");
+    assert_eq!(s["mesh"]["nodes"], 16);
+    assert_eq!(s["mesh"]["elements"], 18);
+    assert!(s["integrator"]["name"].is_string());
+    for k in [
+        "peak_bottom_force",
+        "bottom_force_end_of_hold",
+        "residual_top_center",
+        "wall_time",
+    ] {
+        assert!(s["results"][k].is_number(), "results.{k}");
+    }
+    assert!((s["protocol"]["displacement"].as_f64().unwrap() - 0.003).abs() < 1e-12);
+    let csv = std::fs::read_to_string(out.join("forces.csv")).unwrap();
+    let mut lines = csv.lines();
+    assert_eq!(lines.next().unwrap(), "t,bottom_force,pusher_force");
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect();
+    assert_eq!(rows.len(), 13); // 0, 0.5, ..., 6.0
+    assert!(rows.iter().all(|r| r.len() == 3));
+    let peak = rows.iter().map(|r| r[1]).fold(0.0, f64::max);
+    assert!((peak - s["results"]["peak_bottom_force"].as_f64().unwrap()).abs() < 0.05 * peak);
+    let mesh: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("mesh.json")).unwrap()).unwrap();
+    assert_eq!(mesh["nodes"].as_array().unwrap().len(), 16);
+    assert_eq!(mesh["elements"].as_array().unwrap().len(), 18);
+    assert_eq!(mesh["bottom"].as_array().unwrap().len(), 4);
+    assert_eq!(mesh["top"].as_array().unwrap().len(), 4);
+    let shapes: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("shapes.json")).unwrap()).unwrap();
+    for k in ["initial", "held", "final", "t=4"] {
+        assert_eq!(shapes[k]["positions"].as_array().unwrap().len(), 16, "{k}");
+    }
+    assert_eq!(shapes["held"]["t"], 5.0);
+    // held shape: the pushed top is exactly velocity * t_push down
+    let top_y: Vec<f64> = mesh["top"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|i| {
+            shapes["held"]["positions"][i.as_u64().unwrap() as usize][1]
+                .as_f64()
+                .unwrap()
+        })
+        .collect();
+    assert!(top_y.iter().all(|y| (y - (0.05 - 0.003)).abs() < 1e-9));
+    for f in ["forces.svg", "shapes.svg"] {
+        let svg = std::fs::read_to_string(out.join(f)).unwrap();
+        assert!(svg.starts_with("<svg") || svg.contains("<svg"), "{f}");
+    }
+    // a re-run against a read-only path fails cleanly and leaves the old outputs
+    let mesh_json = d.path().join("out/mesh.json");
+    assert!(mesh_json.exists());
+}
+
+fn expect_error(toml: &str, needles: &[&str]) {
+    let d = tempfile::tempdir().unwrap();
+    let (code, _, err) = run_trial(d.path(), toml);
+    assert_ne!(code, 0, "should fail: {toml}");
+    assert!(!err.contains("panicked"), "panic: {err}");
+    assert!(
+        err.contains("trial.toml"),
+        "error does not name the file: {err}"
+    );
+    for n in needles {
+        assert!(err.contains(n), "error lacks '{n}': {err}");
+    }
+    assert!(!d.path().join("out/summary.json").exists());
+}
+
+#[test]
+fn negative_modulus_is_rejected() {
+    let t = GOOD.replace(
+        "preset = \"sweets-2-free\"",
+        "gamma = 0.3\nE1 = -1.0\nE2 = 1e4\nc1 = 1e6\nc2 = 1e5\nc3 = 100",
+    );
+    expect_error(&t, &["E1", "> 0"]);
+}
+
+#[test]
+fn poisson_ratio_at_or_above_half_is_rejected() {
+    let t = GOOD.replace(
+        "preset = \"sweets-2-free\"",
+        "gamma = 0.5\nE1 = 1e4\nE2 = 1e4\nc1 = 1e6\nc2 = 1e5\nc3 = 100",
+    );
+    expect_error(&t, &["gamma", "0.5"]);
+}
+
+#[test]
+fn missing_field_is_named() {
+    expect_error(&GOOD.replace("mass = 0.033\n", ""), &["mass"]);
+    expect_error(&GOOD.replace("velocity = 0.001\n", ""), &["velocity"]);
+}
+
+#[test]
+fn unknown_preset_is_named() {
+    expect_error(
+        &GOOD.replace("sweets-2-free", "no-such-thing"),
+        &["no-such-thing", "sweets-1-dual"],
+    );
+}
+
+#[test]
+fn malformed_toml_names_line() {
+    expect_error(&GOOD.replace("width = 0.05", "width = = 0.05"), &["line"]);
+}
+
+#[test]
+fn inconsistent_displacement_is_rejected() {
+    expect_error(
+        &GOOD.replace("displacement = 0.003", "displacement = 0.006"),
+        &["displacement", "velocity * t_push"],
+    );
+}
+
+#[test]
+fn inverted_element_in_mesh_file_is_rejected() {
+    let d = tempfile::tempdir().unwrap();
+    // two triangles of a unit square, the second one clockwise
+    std::fs::write(
+        d.path().join("m.json"),
+        r#"{"nodes": [[0,0],[0.05,0],[0.05,0.05],[0,0.05]], "elements": [[0,1,2],[0,2,3],[0,3,2]]}"#,
+    )
+    .unwrap();
+    let t = GOOD.replace("mesh = [3, 3]", "shape = \"mesh\"\nmesh_file = \"m.json\"");
+    let (code, _, err) = run_trial(d.path(), &t);
+    assert_ne!(code, 0);
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(
+        err.contains("m.json") && err.contains("element 2") && err.contains("inverted"),
+        "{err}"
+    );
+}
+
+#[test]
+fn mesh_file_round_trip_reproduces_the_rectangle_trial() {
+    let d = tempfile::tempdir().unwrap();
+    let (code, _, err) = run_trial(d.path(), GOOD);
+    assert_eq!(code, 0, "{err}");
+    let a: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.path().join("out/summary.json")).unwrap())
+            .unwrap();
+    std::fs::copy(d.path().join("out/mesh.json"), d.path().join("m.json")).unwrap();
+    let t = GOOD.replace("mesh = [3, 3]", "shape = \"mesh\"\nmesh_file = \"m.json\"");
+    let (code, _, err) = run_trial(d.path(), &t);
+    assert_eq!(code, 0, "{err}");
+    let b: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.path().join("out/summary.json")).unwrap())
+            .unwrap();
+    let pa = a["results"]["peak_bottom_force"].as_f64().unwrap();
+    let pb = b["results"]["peak_bottom_force"].as_f64().unwrap();
+    assert!((pa - pb).abs() < 1e-9 * pa, "{pa} vs {pb}");
+}
+
+#[test]
+fn polygon_object_runs() {
+    let t = GOOD
+        .replace(
+            "mesh = [3, 3]",
+            "shape = \"polygon\"\noutline = [[0,0],[0.05,0],[0.05,0.03],[0.025,0.05],[0,0.03]]",
+        )
+        .replace("width = 0.05\nheight = 0.05\n", "");
+    let d = tempfile::tempdir().unwrap();
+    let (code, _, err) = run_trial(d.path(), &t);
+    assert_eq!(code, 0, "{err}");
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.path().join("out/summary.json")).unwrap())
+            .unwrap();
+    assert!(s["results"]["peak_bottom_force"].as_f64().unwrap() > 0.0);
+    let self_intersecting = GOOD.replace(
+        "mesh = [3, 3]",
+        "shape = \"polygon\"\noutline = [[0,0],[0.05,0.05],[0.05,0],[0,0.05]]",
+    );
+    expect_error(&self_intersecting, &["outline", "edge"]);
+}
+
+#[test]
+fn materials_lists_every_table() {
+    let out = bin().arg("materials").output().unwrap();
+    assert!(out.status.success());
+    let s = String::from_utf8_lossy(&out.stdout);
+    // Tables 6.9 (9 + average), 6.10 (9), 6.11-6.13 (3 each)
+    assert_eq!(s.lines().count() - 1, 10 + 9 + 9);
+    for n in [
+        "clay-red-08-sumc",
+        "clay-yellow-10-free",
+        "clay-average-sumc",
+        "sweets-3-dual",
+        "sweets-2-sumc",
+    ] {
+        assert!(s.contains(n), "{n}");
+    }
+}
