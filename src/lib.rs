@@ -1,3 +1,4 @@
+#![allow(clippy::needless_range_loop)] // index loops mirror the math of the FE formulas
 //! rheograsp: rheological objects (clay, dough, Japanese sweets, tofu) as
 //! finite-element models with the parallel five-element rheology of
 //! Z. Wang's thesis *Modeling and parameter estimation of rheological objects
