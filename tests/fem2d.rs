@@ -4,7 +4,6 @@
 mod common;
 
 use common::*;
-use nalgebra::DVector;
 use rheograsp::fem::FeModel;
 use rheograsp::material::{FiveElement, MaterialPresets};
 use rheograsp::trial::protocol::run_protocol;
@@ -381,4 +380,83 @@ fn dual_moduli_switch_at_release() {
         t,
     );
     let _ = (m, DVector::<f64>::zeros(1));
+}
+
+/// Gravity adds the object's weight m g to the bottom force (linear
+/// superposition, quasi-static); lumped and consistent mass agree.
+#[test]
+fn gravity_adds_weight_and_mass_matrices_agree() {
+    use rheograsp::fem::{MassLumping, ModelOptions};
+    use rheograsp::mesh::structured::{rectangle, DiagonalPattern};
+    let (w, h, t, mass) = SWEETS1;
+    let mat = preset("clay-red-08-free");
+    let spec = protocol(2e-4, 5.0, 5.0, 0.0);
+    let mut forces = Vec::new();
+    for (g, lump) in [
+        (0.0, MassLumping::Lumped),
+        (9.81, MassLumping::Lumped),
+        (0.0, MassLumping::Consistent),
+    ] {
+        let mesh = rectangle(w, h, 4, 4, DiagonalPattern::Symmetric).unwrap();
+        let opts = ModelOptions {
+            thickness: t,
+            gravity: g,
+            mass: lump,
+            ..ModelOptions::default()
+        };
+        let model = FeModel::new(mesh, vec![mat], vec![mass / (w * h * t)], opts).unwrap();
+        assert!((model.total_mass() - mass).abs() < 1e-12 * mass);
+        let r = run_protocol(&model, &spec, &implicit(None), 0.1, &[], |_| {}).unwrap();
+        forces.push((r.bottom_force, r.pusher_force));
+    }
+    let n = forces[0].0.len();
+    for i in n / 2..n {
+        // vertical balance of the (quasi-static) object: bottom support up,
+        // pusher down: bottom - pusher = m g with gravity, 0 without
+        let (b0, p0) = (forces[0].0[i], forces[0].1[i]);
+        let (b1, p1) = (forces[1].0[i], forces[1].1[i]);
+        assert!((b0 - p0).abs() < 1e-4 * b0, "no gravity: {b0} vs {p0}");
+        assert!(
+            ((b1 - p1) - mass * 9.81).abs() < 1e-3 * mass * 9.81,
+            "gravity: {b1} - {p1} vs m g"
+        );
+        assert!((forces[2].0[i] - b0).abs() < 1e-6 * b0.abs().max(1e-9));
+    }
+}
+
+/// A centred push on a mesh symmetric about x = W/2 gives a symmetric
+/// held shape, and the bottom force equals the pusher force while holding.
+#[test]
+fn center_push_is_symmetric() {
+    use rheograsp::trial::protocol::PushMode;
+    let (w, h, t, mass) = SWEETS1;
+    let model = rect_model(w, h, t, mass, 8, 8, preset("clay-average-sumc"));
+    let mut spec = protocol(5e-4, 10.0, 20.0, 5.0);
+    spec.push = PushMode::Center;
+    spec.push_width = Some(0.02);
+    let r = run_protocol(&model, &spec, &implicit(None), 0.1, &[], |_| {}).unwrap();
+    assert_eq!(
+        r.pushed_nodes.len(),
+        3,
+        "nodes within ±10 mm of the centre on an 8x8 top edge of 58 mm"
+    );
+    let held = &r.shapes.iter().find(|s| s.0 == "held").unwrap().2;
+    for (i, p) in model.mesh.nodes.iter().enumerate() {
+        let j = model
+            .mesh
+            .nodes
+            .iter()
+            .position(|q| (q[0] - (w - p[0])).abs() < 1e-12 && (q[1] - p[1]).abs() < 1e-12)
+            .unwrap();
+        assert!(
+            (held[i][0] - (w - held[j][0])).abs() < 1e-9,
+            "x mirror of node {i}"
+        );
+        assert!(
+            (held[i][1] - held[j][1]).abs() < 1e-9,
+            "y mirror of node {i}"
+        );
+    }
+    let k = r.t.iter().position(|&x| x > 20.0).unwrap();
+    assert!((r.bottom_force[k] - r.pusher_force[k]).abs() < 1e-3 * r.pusher_force[k]);
 }
