@@ -373,13 +373,30 @@ fn dual_moduli_switch_at_release() {
     );
     assert!(a.residual_top_center > 2.0 * free.residual_top_center);
     assert!((a.residual_top_center - b.residual_top_center).abs() > 0.1 * a.residual_top_center);
-    // the 1D dual-moduli closed form predicts the FE residual of the pushed top
-    let m = thesis_m_gamma(
-        &FeModel::clone(&rect_model(w, h, t, mass, 4, 4, dual)),
-        dual.gamma,
-        t,
+    // quasi-statically the FE object is the 1D model in the coordinate of the
+    // unit push shape: the 1D dual-moduli residual (Eq. 2.27 with the switch,
+    // displacement rate v as "strain" rate) predicts the FE top residual once
+    // the unloading branches (τ = (c − α)/E ≈ 0.7 s, 1.4 s) have relaxed
+    use rheograsp::rheology::dual::{FiveElement1d, FiveElementParams};
+    let one_d = FiveElement1d::new(FiveElementParams {
+        e1: dual.E1,
+        e2: dual.E2,
+        c1: dual.c1,
+        c2: dual.c2,
+        c3: dual.c3,
+        alpha1: dual.alpha1,
+        alpha2: dual.alpha2,
+    })
+    .unwrap();
+    let pred = one_d
+        .residual_strain(spec.velocity, spec.t_push, spec.t_hold, true)
+        .unwrap();
+    println!(
+        "1D closed-form residual {:.4} mm, FE {:.4} mm",
+        pred * 1e3,
+        a.residual_top_center * 1e3
     );
-    let _ = (m, DVector::<f64>::zeros(1));
+    assert!((a.residual_top_center - pred).abs() < 0.01 * pred);
 }
 
 /// Gravity adds the object's weight m g to the bottom force (linear
