@@ -7,6 +7,7 @@
 //! nothing of any middleware; a simulation step is an explicit function of
 //! state, parameters and inputs.
 
+pub mod estimate;
 pub mod fem;
 pub mod linalg;
 pub mod material;
