@@ -82,6 +82,21 @@ pub fn force_integral(t: &[f64], f: &[f64], t_release: f64) -> f64 {
     s
 }
 
+/// Closed-form ∫₀^{t_p+t_h} F dt (N·s) of the model force:
+/// k [Σ_i c_i v (t_p − (1 − e^{−a_i t_p})/a_i + (1 − e^{−a_i t_p})(1 − e^{−a_i t_h})/a_i) + c3 v t_p].
+pub fn model_force_integral(push: &Push, p: &[f64; 4]) -> f64 {
+    let (v, tp, th) = (push.v, push.t_push, push.t_hold);
+    let mut s = push.c3 * v * tp;
+    for i in 0..2 {
+        let (e, c) = (p[i], p[2 + i]);
+        let a = e / c;
+        let xp = 1.0 - (-a * tp).exp();
+        let xh = 1.0 - (-a * th).exp();
+        s += c * v * (tp - xp / a + xp * xh / a);
+    }
+    push.k * s
+}
+
 /// Top displacement s (m, positive down) of the whole-field recovery
 /// u(t) = s(t) û, `t_recover` s after release (∞ allowed), for loading
 /// branches `p` = [E1, E2, c1_load, c2_load] and unloading viscosities

@@ -54,6 +54,8 @@ pub struct LsqSettings {
     pub patience: usize,
     /// Forward-difference step for a numerical Jacobian (in parameter units).
     pub fd_step: f64,
+    /// Initial trust-region radius factor (crate `stepbound`), > 0. Default 100.
+    pub stepbound: f64,
 }
 
 impl Default for LsqSettings {
@@ -63,6 +65,7 @@ impl Default for LsqSettings {
             xtol: 1e-8,
             patience: 100,
             fd_step: 1e-6,
+            stepbound: 100.0,
         }
     }
 }
@@ -159,7 +162,8 @@ pub fn minimize(
     let lm = LevenbergMarquardt::new()
         .with_ftol(settings.ftol)
         .with_xtol(settings.xtol)
-        .with_patience(settings.patience);
+        .with_patience(settings.patience)
+        .with_stepbound(settings.stepbound);
     let (p, report) = lm.minimize(p);
     let x = p.x.as_slice().to_vec();
     let objective = p.r.as_ref().map(|r| r.norm_squared()).unwrap_or(f64::INFINITY);

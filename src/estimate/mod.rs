@@ -11,10 +11,14 @@
 //!    object recovers along û, u(∞) = (∫₀^{t_r} F dt / (k(γ) Σc)) û, so
 //!    Σc = ∫F dt / (k d∞), with d_final fitted by least squares to all
 //!    markers' final displacements. Eq. 5.2 assumes the recovery is
-//!    complete when the final photo is taken; with
-//!    `recovery_correction` (default) the measured d_final is scaled by
-//!    s(∞)/s(t_recover) of the current fitted parameters and steps 2–3 are
-//!    repeated until Σc changes by < 1e-7 (a few passes).
+//!    complete when the final photo is taken, and ∫F dt comes from the
+//!    sampled force (trapezoid rule). With `refine_sum_c` (default, used
+//!    with the Σc constraint) steps 2–3 are repeated with the calculated
+//!    model of the current fit: d_final is scaled by s(∞)/s(t_recover), and
+//!    the trapezoid integral gets the model's quadrature correction
+//!    ∫F_model dt − trapezoid(F_model), until Σc changes by < 1e-9
+//!    (a few passes; both corrections vanish for complete recovery and
+//!    dense sampling).
 //! 3. **Force fit** (Eq. 5.3) of (E1, E2, c1, c2), or of (E1, E2, c1) with
 //!    c2 = Σc − c1 − c3, the model force being either calculated
 //!    (F = k σ1D, Eqs. 5.4, 5.5; analytic Jacobian) or simulated (FE
@@ -118,9 +122,13 @@ pub struct EstimateOptions {
     pub patience: usize,
     /// Implicit-integrator step of the simulation-based fit (s), > 0. Default 0.2.
     pub sim_dt: f64,
-    /// Correct Eq. 5.2 for incomplete recovery at the final photo (see the
-    /// module docs). Default true.
-    pub recovery_correction: bool,
+    /// Refine Eq. 5.2 with the fitted model (incomplete recovery at the
+    /// final photo, quadrature error of ∫F dt; see the module docs). Default true.
+    pub refine_sum_c: bool,
+    /// Bounds (Pa) of E1, E2 in the fits, 0 < lo < hi. Default [0.1, 1e9].
+    pub e_bounds: [f64; 2],
+    /// Bounds (Pa·s) of c1, c2 (and c_unload) in the fits, 0 < lo < hi. Default [0.1, 1e13].
+    pub c_bounds: [f64; 2],
     /// Name of the written preset. Default "estimated".
     pub preset_name: String,
 }
@@ -138,7 +146,9 @@ impl Default for EstimateOptions {
             xtol: 1e-8,
             patience: 100,
             sim_dt: 0.2,
-            recovery_correction: true,
+            refine_sum_c: true,
+            e_bounds: [0.1, 1e9],
+            c_bounds: [0.1, 1e13],
             preset_name: "estimated".into(),
         }
     }
@@ -188,10 +198,23 @@ impl EstimateOptions {
         if self.patience == 0 {
             return bad("patience", "must be >= 1".into());
         }
+        for (field, b) in [("e_bounds", self.e_bounds), ("c_bounds", self.c_bounds)] {
+            if !(b[0] > 0.0 && b[1] > b[0] && b[1].is_finite()) {
+                return bad(field, format!("{b:?}: need 0 < lo < hi < inf"));
+            }
+        }
         if !(self.sim_dt > 0.0 && self.sim_dt.is_finite()) {
             return bad("sim_dt", format!("must be > 0 s, got {}", self.sim_dt));
         }
         Ok(())
+    }
+
+    /// (E, c) bounds as log boxes.
+    pub fn bounds(&self) -> (LogBox, LogBox) {
+        (
+            LogBox { lo: self.e_bounds[0], hi: self.e_bounds[1] },
+            LogBox { lo: self.c_bounds[0], hi: self.c_bounds[1] },
+        )
     }
 
     fn lsq(&self) -> LsqSettings {
@@ -200,6 +223,7 @@ impl EstimateOptions {
             xtol: self.xtol,
             patience: self.patience,
             fd_step: 1e-6,
+            stepbound: 100.0,
         }
     }
 }
@@ -388,40 +412,68 @@ fn fit_samples(exp: &Experiment) -> (Vec<f64>, Vec<f64>) {
         .unzip()
 }
 
+/// Bounded logarithmic coordinate: p = exp(ln lo + (ln hi − ln lo) σ(x)),
+/// so lo < p < hi for every real x (bounds by log-parameters).
+#[derive(Debug, Clone, Copy)]
+pub struct LogBox {
+    pub lo: f64,
+    pub hi: f64,
+}
+
+impl LogBox {
+    fn span(&self) -> f64 {
+        self.hi.ln() - self.lo.ln()
+    }
+    pub fn to_param(&self, x: f64) -> f64 {
+        (self.lo.ln() + self.span() * sigmoid(x)).exp()
+    }
+    pub fn from_param(&self, p: f64) -> f64 {
+        logit(((p.ln() - self.lo.ln()) / self.span()).clamp(1e-9, 1.0 - 1e-9))
+    }
+    /// d ln p / dx.
+    pub fn dlog(&self, x: f64) -> f64 {
+        let s = sigmoid(x);
+        self.span() * s * (1.0 - s)
+    }
+}
+
 /// Parameter map of the force fit: optimizer coordinates ↔ (E1, E2, c1, c2).
 #[derive(Clone, Copy)]
 enum Coords {
-    Free,
-    /// S = Σc − c3.
-    SumC(f64),
+    Free(LogBox, LogBox),
+    /// (E box, S = Σc − c3, lower bound of c): c1 = lo + (S − 2 lo) σ(x), c2 = S − c1.
+    SumC(LogBox, f64, f64),
 }
 
 impl Coords {
     fn to_params(self, x: &[f64]) -> [f64; 4] {
-        let cl = |v: f64| v.clamp(-700.0, 700.0).exp();
         match self {
-            Coords::Free => [cl(x[0]), cl(x[1]), cl(x[2]), cl(x[3])],
-            Coords::SumC(s) => {
-                let f = sigmoid(x[2]);
-                [cl(x[0]), cl(x[1]), s * f, s * (1.0 - f)]
+            Coords::Free(e, c) => [e.to_param(x[0]), e.to_param(x[1]), c.to_param(x[2]), c.to_param(x[3])],
+            Coords::SumC(e, s, lo) => {
+                let c1 = lo + (s - 2.0 * lo) * sigmoid(x[2]);
+                [e.to_param(x[0]), e.to_param(x[1]), c1, s - c1]
             }
         }
     }
     fn from_params(self, p: &[f64; 4]) -> Vec<f64> {
         match self {
-            Coords::Free => p.iter().map(|v| v.ln()).collect(),
-            Coords::SumC(s) => vec![p[0].ln(), p[1].ln(), logit((p[2] / s).clamp(0.02, 0.98))],
+            Coords::Free(e, c) => vec![e.from_param(p[0]), e.from_param(p[1]), c.from_param(p[2]), c.from_param(p[3])],
+            Coords::SumC(e, s, lo) => vec![
+                e.from_param(p[0]),
+                e.from_param(p[1]),
+                logit(((p[2] - lo) / (s - 2.0 * lo)).clamp(0.02, 0.98)),
+            ],
         }
     }
     /// Jacobian of the force w.r.t. x from the gradient w.r.t. (ln E, ln c).
     fn chain(self, x: &[f64], g: &[f64; 4]) -> Vec<f64> {
         match self {
-            Coords::Free => g.to_vec(),
-            Coords::SumC(s) => {
+            Coords::Free(e, c) => vec![g[0] * e.dlog(x[0]), g[1] * e.dlog(x[1]), g[2] * c.dlog(x[2]), g[3] * c.dlog(x[3])],
+            Coords::SumC(e, s, lo) => {
                 let p = self.to_params(x);
                 let f = sigmoid(x[2]);
-                let ds = s * f * (1.0 - f);
-                vec![g[0], g[1], (g[2] / p[2] - g[3] / p[3]) * ds]
+                let ds = (s - 2.0 * lo) * f * (1.0 - f);
+                vec![g[0] * e.dlog(x[0]), g[1] * e.dlog(x[1]), (g[2] / p[2] - g[3] / p[3]) * ds]
             }
         }
     }
@@ -438,19 +490,21 @@ pub fn fit_force(
     starts: &[[f64; 4]],
     settings: &LsqSettings,
     sim_dt: f64,
+    bounds: (LogBox, LogBox),
 ) -> Result<ForceFit, EstimateError> {
     let (ts, fs) = fit_samples(exp);
+    let (eb, cb) = bounds;
     let coords = match sum_c {
-        None => Coords::Free,
+        None => Coords::Free(eb, cb),
         Some(sc) => {
             let s = sc - push.c3;
-            if !(s > 0.0 && s.is_finite()) {
+            if !(s > 4.0 * cb.lo && s.is_finite()) {
                 return Err(EstimateError::Numerical(format!(
                     "Σc = {sc} Pa s from step 2 is not larger than c3 = {} Pa s; the final shape shows no residual deformation to fit",
                     push.c3
                 )));
             }
-            Coords::SumC(s)
+            Coords::SumC(eb, s, cb.lo)
         }
     };
     let simf = match method {
@@ -483,7 +537,7 @@ pub fn fit_force(
     let mut best: Option<([f64; 4], f64)> = None;
     for s in starts {
         let mut p0 = *s;
-        if let Coords::SumC(sv) = coords {
+        if let Coords::SumC(_, sv, _) = coords {
             p0[2] = p0[2].clamp(0.02 * sv, 0.98 * sv);
             p0[3] = sv - p0[2];
         }
@@ -537,20 +591,32 @@ pub fn fit_dual(
     p: &[f64; 4],
     uhat: &[[f64; 2]],
     settings: &LsqSettings,
+    cb: LogBox,
 ) -> Result<DualFit, EstimateError> {
     let meas: Vec<[f64; 2]> = exp.markers.iter().map(|m| m.final_displacement()).collect();
     let trec = exp.protocol.t_recover;
     let resid = |x: &[f64]| -> Option<Vec<f64>> {
-        let cu = [x[0].clamp(-700.0, 700.0).exp(), x[1].clamp(-700.0, 700.0).exp()];
+        let cu = [x[0].exp().clamp(cb.lo, cb.hi), x[1].exp().clamp(cb.lo, cb.hi)];
         let s = calc::final_displacement(push, p, cu, trec)?;
         Some(uhat.iter().zip(&meas).flat_map(|(a, b)| [s * a[0] - b[0], s * a[1] - b[1]]).collect())
     };
     let x0 = [p[2].ln(), p[3].ln()];
-    let out = minimize(&x0, &resid, None, settings);
+    // plain log coordinates with a small initial trust region: the problem
+    // is rank one (see the module docs), LM walks from c_load to the
+    // nearest point of the solution curve
+    let st = LsqSettings {
+        stepbound: 0.1,
+        ..*settings
+    };
+    let out = minimize(&x0, &resid, None, &st);
     if !out.objective.is_finite() {
-        return Err(EstimateError::Numerical("the dual-moduli final-shape fit failed".into()));
+        return Err(EstimateError::Numerical(format!(
+            "the dual-moduli final-shape fit failed ({}, at c_unload = {:?})",
+            out.termination,
+            [out.x[0].exp(), out.x[1].exp()]
+        )));
     }
-    let cu = [out.x[0].exp(), out.x[1].exp()];
+    let cu = [out.x[0].exp().clamp(cb.lo, cb.hi), out.x[1].exp().clamp(cb.lo, cb.hi)];
     Ok(DualFit {
         c_unload: cu,
         objective: out.objective,
@@ -637,22 +703,31 @@ pub fn estimate(exp: &Experiment, opts: &EstimateOptions) -> Result<EstimateRepo
     let n_st = opts.max_starts.unwrap_or(all_starts.len()).min(all_starts.len());
     let starts = &all_starts[..n_st];
 
-    // Σc with the recovery correction (calc-based passes)
+    // Σc refined with the calculated model (recovery, quadrature)
     let mut sum_c = sum_c_raw;
     let mut factor = 1.0;
+    let mut integral_used = integral;
     let mut passes = Vec::new();
-    if opts.constraint == Constraint::SumC && opts.recovery_correction && pr.t_recover.is_finite() {
-        for _ in 0..8 {
-            let f = fit_force(exp, &push, gamma, Some(sum_c), ForceMethod::Calc, starts, &settings, opts.sim_dt)?;
+    if opts.constraint == Constraint::SumC && opts.refine_sum_c {
+        let (ts, _) = fit_samples(exp);
+        for _ in 0..10 {
+            let f = fit_force(exp, &push, gamma, Some(sum_c), ForceMethod::Calc, starts, &settings, opts.sim_dt, opts.bounds())?;
             let p = f.params;
             let s_inf = calc::final_displacement(&push, &p, [p[2], p[3]], f64::INFINITY);
             let s_fin = calc::final_displacement(&push, &p, [p[2], p[3]], pr.t_recover);
             let (Some(si), Some(sf)) = (s_inf, s_fin) else { break };
-            factor = si / sf;
-            let new = sum_c_raw / factor;
-            passes.push(json!({"sum_c": sum_c, "recovery_factor": factor, "next_sum_c": new}));
-            let done = ((new - sum_c) / sum_c).abs() < 1e-7;
+            let fac = si / sf;
+            let model: Vec<f64> = ts.iter().map(|&t| calc::force(&push, &p, t)).collect();
+            let quad = calc::model_force_integral(&push, &p) - calc::force_integral(&ts, &model, pr.t_release());
+            let new = (integral + quad) / (field.k * d_final * fac);
+            if !(new.is_finite() && new > 0.0) {
+                break;
+            }
+            passes.push(json!({"sum_c": sum_c, "recovery_factor": fac, "quadrature_correction": quad, "next_sum_c": new}));
+            let done = ((new - sum_c) / sum_c).abs() < 1e-9;
             sum_c = new;
+            factor = fac;
+            integral_used = integral + quad;
             if done {
                 break;
             }
@@ -662,13 +737,13 @@ pub fn estimate(exp: &Experiment, opts: &EstimateOptions) -> Result<EstimateRepo
     // Step 3
     let t3 = Instant::now();
     let constraint_sc = (opts.constraint == Constraint::SumC).then_some(sum_c);
-    let ffit = fit_force(exp, &push, gamma, constraint_sc, opts.method, starts, &settings, opts.sim_dt)?;
+    let ffit = fit_force(exp, &push, gamma, constraint_sc, opts.method, starts, &settings, opts.sim_dt, opts.bounds())?;
     let force_time = t3.elapsed().as_secs_f64();
     let p = ffit.params;
 
     // Dual step
     let dfit = if opts.dual {
-        Some(fit_dual(exp, &push, &p, &uhat, &settings)?)
+        Some(fit_dual(exp, &push, &p, &uhat, &settings, opts.bounds().1)?)
     } else {
         None
     };
@@ -732,6 +807,7 @@ pub fn estimate(exp: &Experiment, opts: &EstimateOptions) -> Result<EstimateRepo
             "k": field.k,
             "d_final_measured": d_final,
             "sum_c_eq_5_2": sum_c_raw,
+            "force_integral_refined": integral_used,
             "recovery_factor": factor,
             "sum_c": sum_c,
             "passes": passes,
