@@ -42,9 +42,20 @@ fn canon(m: &FiveElement) -> [f64; 4] {
 fn check_params(est: &Estimate, truth: &FiveElement, tol: f64, what: &str) {
     let t = canon(truth);
     let e = [est.E1, est.E2, est.c1 + est.alpha1, est.c2 + est.alpha2];
-    assert!((est.gamma - truth.gamma).abs() < 0.005, "{what}: gamma {} vs {}", est.gamma, truth.gamma);
+    assert!(
+        (est.gamma - truth.gamma).abs() < 0.005,
+        "{what}: gamma {} vs {}",
+        est.gamma,
+        truth.gamma
+    );
     for (k, name) in ["E1", "E2", "c1", "c2"].iter().enumerate() {
-        assert!(rel(e[k], t[k]) < tol, "{what}: {name} = {} vs true {} (rel {:.3e})", e[k], t[k], rel(e[k], t[k]));
+        assert!(
+            rel(e[k], t[k]) < tol,
+            "{what}: {name} = {} vs true {} (rel {:.3e})",
+            e[k],
+            t[k],
+            rel(e[k], t[k])
+        );
     }
 }
 
@@ -55,7 +66,12 @@ fn unit_field_closed_form_at_zero_poisson_and_derivatives() {
     let qs = QuasiStatic::new(&exp).unwrap();
     let f = qs.field(1e-12, false).unwrap();
     let (w, h, t) = (exp.object.width, exp.object.height, exp.object.thickness);
-    assert!(rel(f.k, w * t / h) < 1e-9, "k(0) = {} vs W T / H = {}", f.k, w * t / h);
+    assert!(
+        rel(f.k, w * t / h) < 1e-9,
+        "k(0) = {} vs W T / H = {}",
+        f.k,
+        w * t / h
+    );
     for (n, x) in qs.model.mesh.nodes.iter().enumerate() {
         assert!(f.u[2 * n].abs() < 1e-12);
         assert!((f.u[2 * n + 1] + x[1] / h).abs() < 1e-12);
@@ -63,11 +79,18 @@ fn unit_field_closed_form_at_zero_poisson_and_derivatives() {
     // analytic γ-derivatives against central differences
     let g = 0.3;
     let f = qs.field(g, true).unwrap();
-    let (fp, fm) = (qs.field(g + 1e-5, false).unwrap(), qs.field(g - 1e-5, false).unwrap());
+    let (fp, fm) = (
+        qs.field(g + 1e-5, false).unwrap(),
+        qs.field(g - 1e-5, false).unwrap(),
+    );
     let du = f.du.as_ref().unwrap();
     for d in 0..du.len() {
         let fd = (fp.u[d] - fm.u[d]) / 2e-5;
-        assert!((du[d] - fd).abs() < 1e-6 * (1.0 + fd.abs()), "du[{d}] {} vs {fd}", du[d]);
+        assert!(
+            (du[d] - fd).abs() < 1e-6 * (1.0 + fd.abs()),
+            "du[{d}] {} vs {fd}",
+            du[d]
+        );
     }
     let fdk = (fp.k - fm.k) / 2e-5;
     assert!(rel(f.dk.unwrap(), fdk) < 1e-5);
@@ -87,10 +110,24 @@ fn calculated_force_agrees_with_fe_protocol() {
         let model = experiment_model(&exp, m).unwrap();
         let mut spec = exp.protocol.clone();
         spec.t_recover = 0.0;
-        let r = run_protocol(&model, &spec, &IntegratorSettings::default(), 0.5, &[], |_| {}).unwrap();
+        let r = run_protocol(
+            &model,
+            &spec,
+            &IntegratorSettings::default(),
+            0.5,
+            &[],
+            |_| {},
+        )
+        .unwrap();
         let qs = QuasiStatic::new(&exp).unwrap();
         let k = qs.field(m.gamma, false).unwrap().k;
-        let push = Push { v: spec.velocity, t_push: spec.t_push, t_hold: spec.t_hold, k, c3: m.c3 };
+        let push = Push {
+            v: spec.velocity,
+            t_push: spec.t_push,
+            t_hold: spec.t_hold,
+            k,
+            c3: m.c3,
+        };
         let p = [m.E1, m.E2, m.c1, m.c2];
         let peak = r.peak_bottom_force;
         let mut worst: f64 = 0.0;
@@ -99,7 +136,11 @@ fn calculated_force_agrees_with_fe_protocol() {
                 worst = worst.max((calc::force(&push, &p, t) - f).abs() / peak);
             }
         }
-        assert!(worst < 0.01, "{name}: calc vs FE force differ by {:.3}% of the peak", 100.0 * worst);
+        assert!(
+            worst < 0.01,
+            "{name}: calc vs FE force differ by {:.3}% of the peak",
+            100.0 * worst
+        );
     }
 }
 
@@ -109,7 +150,13 @@ fn closed_form_experiment(truth: &FiveElement) -> Experiment {
     let qs = QuasiStatic::new(&exp).unwrap();
     let f = qs.field(truth.gamma, false).unwrap();
     let pr = &exp.protocol;
-    let push = Push { v: pr.velocity, t_push: pr.t_push, t_hold: pr.t_hold, k: f.k, c3: truth.c3 };
+    let push = Push {
+        v: pr.velocity,
+        t_push: pr.t_push,
+        t_hold: pr.t_hold,
+        k: f.k,
+        c3: truth.c3,
+    };
     let p = [truth.E1, truth.E2, truth.c1, truth.c2];
     exp.force = exp.t.iter().map(|&t| calc::force(&push, &p, t)).collect();
     let x0: Vec<[f64; 2]> = exp.markers.iter().map(|m| m.x0).collect();
@@ -128,7 +175,14 @@ fn noise_free_calculation_based_fit_is_exact_from_every_start() {
     let truth = FiveElement::single(0.2902, 3.7730e4, 8.0916e4, 9.2022e6, 4.9380e5, 100.0);
     let exp = closed_form_experiment(&truth);
     for constraint in [Constraint::None, Constraint::SumC] {
-        let r = estimate(&exp, &EstimateOptions { constraint, ..Default::default() }).unwrap();
+        let r = estimate(
+            &exp,
+            &EstimateOptions {
+                constraint,
+                ..Default::default()
+            },
+        )
+        .unwrap();
         check_params(&r.estimate, &truth, 1e-6, &format!("{constraint:?}"));
         assert!((r.estimate.gamma - truth.gamma).abs() < 1e-8);
         let starts = r.steps["force_fit"]["starts"].as_array().unwrap();
@@ -146,7 +200,11 @@ fn noise_free_calculation_based_fit_is_exact_from_every_start() {
             assert!(r1 <= r2, "start result not in canonical order: {res}");
         }
         // Table 6.6 / 6.8: all (or all but one) starts reach the global minimum
-        assert!(converged + 1 >= starts.len(), "{constraint:?}: only {converged} of {} starts converged", starts.len());
+        assert!(
+            converged + 1 >= starts.len(),
+            "{constraint:?}: only {converged} of {} starts converged",
+            starts.len()
+        );
     }
 }
 
@@ -156,13 +214,21 @@ fn gamma_search_converges_in_a_handful_of_iterations() {
     let r = estimate(&exp, &EstimateOptions::default()).unwrap();
     let starts = r.steps["gamma"]["starts"].as_array().unwrap();
     assert_eq!(starts.len(), 3);
-    let gs: Vec<f64> = starts.iter().map(|s| s["result"]["gamma"].as_f64().unwrap()).collect();
+    let gs: Vec<f64> = starts
+        .iter()
+        .map(|s| s["result"]["gamma"].as_f64().unwrap())
+        .collect();
     for (s, g0) in starts.iter().zip([0.15, 0.25, 0.35]) {
         assert_eq!(s["initial"]["gamma"].as_f64().unwrap(), g0);
         let it = s["iterations"].as_u64().unwrap();
         assert!((1..=8).contains(&it), "gamma from {g0}: {it} iterations");
         // objective decreases monotonically along the history
-        let h: Vec<f64> = s["history"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+        let h: Vec<f64> = s["history"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .collect();
         assert!(h.windows(2).all(|w| w[1] <= w[0] * (1.0 + 1e-12)));
     }
     assert!(gs.iter().all(|g| (g - gs[0]).abs() < 1e-6), "{gs:?}");
@@ -177,19 +243,54 @@ fn noisy_synthetic_recovery_both_methods_both_constraints() {
     let exp = synth("clay-red-08-sumc", 0.005, 2e-5, Some(400.0), 7);
     let mut calc_est = Vec::new();
     for constraint in [Constraint::None, Constraint::SumC] {
-        let rc = estimate(&exp, &EstimateOptions { constraint, ..Default::default() }).unwrap();
-        check_params(&rc.estimate, &tr.material, 0.03, &format!("calc {constraint:?}"));
-        let rs = estimate(
+        let rc = estimate(
             &exp,
-            &EstimateOptions { constraint, method: ForceMethod::Sim, max_starts: Some(1), ..Default::default() },
+            &EstimateOptions {
+                constraint,
+                ..Default::default()
+            },
         )
         .unwrap();
-        check_params(&rs.estimate, &tr.material, 0.03, &format!("sim {constraint:?}"));
+        check_params(
+            &rc.estimate,
+            &tr.material,
+            0.03,
+            &format!("calc {constraint:?}"),
+        );
+        let rs = estimate(
+            &exp,
+            &EstimateOptions {
+                constraint,
+                method: ForceMethod::Sim,
+                max_starts: Some(1),
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        check_params(
+            &rs.estimate,
+            &tr.material,
+            0.03,
+            &format!("sim {constraint:?}"),
+        );
         // the two methods agree (Table 6.6 vs 6.5 / 6.8 vs 6.7)
-        let a = [rc.estimate.E1, rc.estimate.E2, rc.estimate.c1, rc.estimate.c2];
-        let b = [rs.estimate.E1, rs.estimate.E2, rs.estimate.c1, rs.estimate.c2];
+        let a = [
+            rc.estimate.E1,
+            rc.estimate.E2,
+            rc.estimate.c1,
+            rc.estimate.c2,
+        ];
+        let b = [
+            rs.estimate.E1,
+            rs.estimate.E2,
+            rs.estimate.c1,
+            rs.estimate.c2,
+        ];
         for k in 0..4 {
-            assert!(rel(a[k], b[k]) < 0.01, "{constraint:?}: calc {a:?} vs sim {b:?}");
+            assert!(
+                rel(a[k], b[k]) < 0.01,
+                "{constraint:?}: calc {a:?} vs sim {b:?}"
+            );
         }
         calc_est.push(rc);
     }
@@ -206,13 +307,25 @@ fn sum_c_reproduces_the_final_shape_of_a_single_moduli_object() {
     // FE protocol, must reproduce the measured top residual within 2 %.
     let tr = trial("clay-red-08-sumc");
     let exp = synth("clay-red-08-sumc", 0.0, 0.0, None, 1);
-    let r = estimate(&exp, &EstimateOptions { constraint: Constraint::SumC, ..Default::default() }).unwrap();
+    let r = estimate(
+        &exp,
+        &EstimateOptions {
+            constraint: Constraint::SumC,
+            ..Default::default()
+        },
+    )
+    .unwrap();
     let mut check = tr.clone();
     check.material = r.estimate.material();
     let run = rheograsp::trial::output::run_trial(&check, |_| {}).unwrap();
     let measured = r.fit["top_residual_measured"].as_f64().unwrap();
-    let truth = exp.provenance.as_ref().unwrap()["residual_top_center"].as_float().unwrap();
-    assert!(rel(measured, truth) < 0.01, "marker fit of the top residual {measured} vs FE {truth}");
+    let truth = exp.provenance.as_ref().unwrap()["residual_top_center"]
+        .as_float()
+        .unwrap();
+    assert!(
+        rel(measured, truth) < 0.01,
+        "marker fit of the top residual {measured} vs FE {truth}"
+    );
     assert!(
         rel(run.result.residual_top_center, measured) < 0.02,
         "FE residual with the estimate {} vs measured {measured}",
@@ -225,39 +338,85 @@ fn dual_moduli_reproduce_force_and_final_shape_where_one_set_cannot() {
     let tr = trial("sweets-1-dual");
     let exp = synth("sweets-1-dual", 0.002, 1e-5, None, 5);
     let peak = exp.force.iter().cloned().fold(0.0, f64::max);
-    let measured = exp.provenance.as_ref().unwrap()["residual_top_center"].as_float().unwrap();
+    let measured = exp.provenance.as_ref().unwrap()["residual_top_center"]
+        .as_float()
+        .unwrap();
     let run_with = |m: FiveElement| {
         let mut t = tr.clone();
         t.material = m;
-        rheograsp::trial::output::run_trial(&t, |_| {}).unwrap().result
+        rheograsp::trial::output::run_trial(&t, |_| {})
+            .unwrap()
+            .result
     };
     // single set, free: force fine, final shape wrong
     let free = estimate(&exp, &EstimateOptions::default()).unwrap();
     assert!(free.fit["force_rms"].as_f64().unwrap() < 0.01 * peak);
     let rf = run_with(free.estimate.material());
-    assert!(rel(rf.residual_top_center, measured) > 0.5, "free fit residual {} vs {measured}", rf.residual_top_center);
+    assert!(
+        rel(rf.residual_top_center, measured) > 0.5,
+        "free fit residual {} vs {measured}",
+        rf.residual_top_center
+    );
     // single set with Σc: final shape fine, force wrong
-    let sumc = estimate(&exp, &EstimateOptions { constraint: Constraint::SumC, ..Default::default() }).unwrap();
+    let sumc = estimate(
+        &exp,
+        &EstimateOptions {
+            constraint: Constraint::SumC,
+            ..Default::default()
+        },
+    )
+    .unwrap();
     assert!(sumc.fit["force_rms"].as_f64().unwrap() > 0.1 * peak);
     // dual: both
-    let dual = estimate(&exp, &EstimateOptions { dual: true, ..Default::default() }).unwrap();
+    let dual = estimate(
+        &exp,
+        &EstimateOptions {
+            dual: true,
+            ..Default::default()
+        },
+    )
+    .unwrap();
     let e = dual.estimate;
-    assert!(e.alpha1 > 0.0 && e.alpha2 > 0.0, "c_unload < c_load expected: {e:?}");
+    assert!(
+        e.alpha1 > 0.0 && e.alpha2 > 0.0,
+        "c_unload < c_load expected: {e:?}"
+    );
     let rd = run_with(e.material());
-    assert!(rel(rd.residual_top_center, measured) < 0.02, "dual residual {} vs {measured}", rd.residual_top_center);
+    assert!(
+        rel(rd.residual_top_center, measured) < 0.02,
+        "dual residual {} vs {measured}",
+        rd.residual_top_center
+    );
     assert!(rel(rd.peak_bottom_force, peak) < 0.01);
     assert!(rel(rd.bottom_force_end_of_hold, rf.bottom_force_end_of_hold) < 0.01);
     // loading moduli c + α are those of the force fit
-    assert!(rel(e.c1 + e.alpha1, free.estimate.c1) < 1e-9 && rel(e.c2 + e.alpha2, free.estimate.c2) < 1e-9);
+    assert!(
+        rel(e.c1 + e.alpha1, free.estimate.c1) < 1e-9
+            && rel(e.c2 + e.alpha2, free.estimate.c2) < 1e-9
+    );
 }
 
 #[test]
 fn outputs_preset_accepted_by_trials_and_report_fields() {
     let exp = synth("sweets-1-free", 0.002, 1e-5, None, 2);
-    let r = estimate(&exp, &EstimateOptions { preset_name: "my-sweets".into(), ..Default::default() }).unwrap();
+    let r = estimate(
+        &exp,
+        &EstimateOptions {
+            preset_name: "my-sweets".into(),
+            ..Default::default()
+        },
+    )
+    .unwrap();
     let dir = tempfile::tempdir().unwrap();
     let files = write_estimate_outputs(dir.path(), &r).unwrap();
-    for f in ["my-sweets.toml", "report.json", "force.svg", "markers.svg", "convergence.svg", "gamma_convergence.svg"] {
+    for f in [
+        "my-sweets.toml",
+        "report.json",
+        "force.svg",
+        "markers.svg",
+        "convergence.svg",
+        "gamma_convergence.svg",
+    ] {
         assert!(files.iter().any(|p| p.ends_with(f)), "{f} missing");
         assert!(dir.path().join(f).metadata().unwrap().len() > 100);
     }
@@ -271,8 +430,11 @@ fn outputs_preset_accepted_by_trials_and_report_fields() {
     std::fs::write(dir.path().join("t.toml"), text).unwrap();
     let t = load_trial(&dir.path().join("t.toml")).unwrap();
     assert_eq!(t.material, p);
-    let rep: serde_json::Value = serde_json::from_slice(&std::fs::read(dir.path().join("report.json")).unwrap()).unwrap();
-    for k in ["gamma", "E1", "E2", "c1", "c2", "c3", "alpha1", "alpha2", "sum_c"] {
+    let rep: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("report.json")).unwrap()).unwrap();
+    for k in [
+        "gamma", "E1", "E2", "c1", "c2", "c3", "alpha1", "alpha2", "sum_c",
+    ] {
         assert!(rep["estimate"][k].is_number(), "estimate.{k}");
     }
     let sc = rep["estimate"]["sum_c"].as_f64().unwrap();
@@ -281,7 +443,10 @@ fn outputs_preset_accepted_by_trials_and_report_fields() {
         for k in ["initial", "objective", "iterations", "wall_time", "history"] {
             assert!(!s[k].is_null(), "start field {k}");
         }
-        assert_eq!(s["history"].as_array().unwrap().len() as u64, s["iterations"].as_u64().unwrap() + 1);
+        assert_eq!(
+            s["history"].as_array().unwrap().len() as u64,
+            s["iterations"].as_u64().unwrap() + 1
+        );
     }
 }
 
@@ -293,10 +458,26 @@ fn synth_noise_seed_and_round_trip() {
     let c = synth("clay-red-08-sumc", 0.02, 1e-4, None, 43);
     assert_eq!(a, b);
     assert_ne!(a.force, c.force);
-    let df: Vec<f64> = a.force.iter().zip(&clean.force).map(|(x, y)| x - y).collect();
+    let df: Vec<f64> = a
+        .force
+        .iter()
+        .zip(&clean.force)
+        .map(|(x, y)| x - y)
+        .collect();
     let sd = (df.iter().map(|v| v * v).sum::<f64>() / df.len() as f64).sqrt();
     assert!(rel(sd, 0.02) < 0.2, "force noise sd {sd}");
-    let dm: Vec<f64> = a.markers.iter().zip(&clean.markers).flat_map(|(p, q)| [p.held[0] - q.held[0], p.fin[1] - q.fin[1], p.x0[0] - q.x0[0]]).collect();
+    let dm: Vec<f64> = a
+        .markers
+        .iter()
+        .zip(&clean.markers)
+        .flat_map(|(p, q)| {
+            [
+                p.held[0] - q.held[0],
+                p.fin[1] - q.fin[1],
+                p.x0[0] - q.x0[0],
+            ]
+        })
+        .collect();
     let sd = (dm.iter().map(|v| v * v).sum::<f64>() / dm.len() as f64).sqrt();
     assert!(rel(sd, 1e-4) < 0.25, "marker noise sd {sd}");
     assert_eq!(a.markers.len(), 25);
@@ -329,7 +510,10 @@ fn bad_input_errors_name_file_and_line() {
     let d = fresh("missing");
     edit(&d, "force.csv", &|s| s.replacen("t,force", "t,load", 1));
     let e = err_of(&d);
-    assert!(e.contains("force.csv:1") && e.contains("missing column 'force'"), "{e}");
+    assert!(
+        e.contains("force.csv:1") && e.contains("missing column 'force'"),
+        "{e}"
+    );
     // non-monotone time on data row 5 (line 6)
     let d = fresh("monotone");
     edit(&d, "force.csv", &|s| {
@@ -338,7 +522,10 @@ fn bad_input_errors_name_file_and_line() {
         l.join("\n")
     });
     let e = err_of(&d);
-    assert!(e.contains("force.csv:7") && e.contains("not strictly increasing"), "{e}");
+    assert!(
+        e.contains("force.csv:7") && e.contains("not strictly increasing"),
+        "{e}"
+    );
     // NaN in markers row 3 (line 4)
     let d = fresh("nan");
     edit(&d, "markers.csv", &|s| {
@@ -349,7 +536,10 @@ fn bad_input_errors_name_file_and_line() {
         l.join("\n")
     });
     let e = err_of(&d);
-    assert!(e.contains("markers.csv:4") && e.contains("x_held") && e.contains("not a finite"), "{e}");
+    assert!(
+        e.contains("markers.csv:4") && e.contains("x_held") && e.contains("not a finite"),
+        "{e}"
+    );
     // marker outside the object (line 2)
     let d = fresh("outside");
     edit(&d, "markers.csv", &|s| {
@@ -360,18 +550,70 @@ fn bad_input_errors_name_file_and_line() {
         l.join("\n")
     });
     let e = err_of(&d);
-    assert!(e.contains("markers.csv:2") && e.contains("outside the object"), "{e}");
+    assert!(
+        e.contains("markers.csv:2") && e.contains("outside the object"),
+        "{e}"
+    );
     // displacement disagreeing with velocity * t_push
     let d = fresh("disp");
-    edit(&d, "experiment.toml", &|s| s.replace("displacement = 0.008", "displacement = 0.012"));
+    edit(&d, "experiment.toml", &|s| {
+        s.replace("displacement = 0.008", "displacement = 0.012")
+    });
     let text = std::fs::read_to_string(d.join("experiment.toml")).unwrap();
-    let line = text.lines().position(|l| l.starts_with("displacement")).unwrap() + 1;
+    let line = text
+        .lines()
+        .position(|l| l.starts_with("displacement"))
+        .unwrap()
+        + 1;
     let e = err_of(&d);
-    assert!(e.contains(&format!("experiment.toml:{line}")) && e.contains("disagrees with velocity * t_push"), "{e}");
+    assert!(
+        e.contains(&format!("experiment.toml:{line}"))
+            && e.contains("disagrees with velocity * t_push"),
+        "{e}"
+    );
     // missing file
     let d = fresh("nofile");
     std::fs::remove_file(d.join("markers.csv")).unwrap();
     assert!(err_of(&d).contains("markers.csv"));
     // bad options
-    assert!(estimate(&exp, &EstimateOptions { gamma_starts: vec![0.6], ..Default::default() }).is_err());
+    assert!(estimate(
+        &exp,
+        &EstimateOptions {
+            gamma_starts: vec![0.6],
+            ..Default::default()
+        }
+    )
+    .is_err());
+}
+
+#[test]
+fn shipped_experiments_load_and_give_back_their_presets() {
+    let presets = MaterialPresets::shipped();
+    for (name, constraint) in [
+        ("clay-red-08-sumc", Constraint::SumC),
+        ("sweets-1-free", Constraint::None),
+    ] {
+        let exp = load_experiment(&Path::new("config/experiments").join(name)).unwrap();
+        let r = estimate(
+            &exp,
+            &EstimateOptions {
+                constraint,
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        check_params(&r.estimate, &presets.get(name).unwrap().params, 0.03, name);
+    }
+    let exp = load_experiment(Path::new("config/experiments/sweets-1-dual")).unwrap();
+    let r = estimate(
+        &exp,
+        &EstimateOptions {
+            dual: true,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    assert!(r.fit["top_residual_rel_error"].as_f64().unwrap().abs() < 0.01);
+    let truth = presets.get("sweets-1-dual").unwrap().params;
+    assert!(rel(r.estimate.c1 + r.estimate.alpha1, truth.c1 + truth.alpha1) < 0.03);
 }

@@ -48,8 +48,10 @@ pub struct EstimateBench {
 
 /// The benchmark experiment (noise-free, force at 1 s).
 pub fn bench_experiment() -> Result<Experiment, EstimateError> {
-    let cfg: TrialConfig = toml::from_str(BENCH_TRIAL).map_err(|e| EstimateError::Model(e.to_string()))?;
-    let trial = resolve(cfg, "<bench>", Path::new(".")).map_err(|e| EstimateError::Model(e.to_string()))?;
+    let cfg: TrialConfig =
+        toml::from_str(BENCH_TRIAL).map_err(|e| EstimateError::Model(e.to_string()))?;
+    let trial =
+        resolve(cfg, "<bench>", Path::new(".")).map_err(|e| EstimateError::Model(e.to_string()))?;
     synthesize(&trial, &SynthOptions::default()).map_err(|e| EstimateError::Model(e.to_string()))
 }
 
@@ -78,14 +80,34 @@ pub fn run_bench(sim: bool, repeat: usize) -> Result<EstimateBench, EstimateErro
     let mut iters = Vec::new();
     let reps = repeat.max(1);
     for _ in 0..reps {
-        let f = fit_force(&exp, &push, g.gamma, None, ForceMethod::Calc, &FREE_STARTS, &settings, opts.sim_dt, opts.bounds())?;
+        let f = fit_force(
+            &exp,
+            &push,
+            g.gamma,
+            None,
+            ForceMethod::Calc,
+            &FREE_STARTS,
+            &settings,
+            opts.sim_dt,
+            opts.bounds(),
+        )?;
         iters = f.starts.iter().map(|s| s.iterations).collect();
     }
     let calc_ms_per_start = 1e3 * t1.elapsed().as_secs_f64() / (reps * FREE_STARTS.len()) as f64;
     let (mut ss, mut si) = (None, None);
     if sim {
         let t2 = Instant::now();
-        let f = fit_force(&exp, &push, g.gamma, None, ForceMethod::Sim, &FREE_STARTS[..1], &settings, opts.sim_dt, opts.bounds())?;
+        let f = fit_force(
+            &exp,
+            &push,
+            g.gamma,
+            None,
+            ForceMethod::Sim,
+            &FREE_STARTS[..1],
+            &settings,
+            opts.sim_dt,
+            opts.bounds(),
+        )?;
         ss = Some(t2.elapsed().as_secs_f64());
         si = Some(f.starts[0].iterations);
     }

@@ -41,14 +41,22 @@ fn branch(e: f64, c: f64, v: f64, tp: f64, t: f64) -> (f64, f64) {
 pub fn force(push: &Push, p: &[f64; 4], t: f64) -> f64 {
     let (g1, _) = branch(p[0], p[2], push.v, push.t_push, t);
     let (g2, _) = branch(p[1], p[3], push.v, push.t_push, t);
-    let dash = if t <= push.t_push { push.c3 * push.v } else { 0.0 };
+    let dash = if t <= push.t_push {
+        push.c3 * push.v
+    } else {
+        0.0
+    };
     push.k * (g1 + g2 + dash)
 }
 
 /// F(t) and its derivatives with respect to (ln E1, ln E2, ln c1, ln c2).
 pub fn force_and_log_gradient(push: &Push, p: &[f64; 4], t: f64) -> (f64, [f64; 4]) {
     let mut grad = [0.0; 4];
-    let mut sum = if t <= push.t_push { push.c3 * push.v } else { 0.0 };
+    let mut sum = if t <= push.t_push {
+        push.c3 * push.v
+    } else {
+        0.0
+    };
     for i in 0..2 {
         let (e, c) = (p[i], p[2 + i]);
         let a = e / c;
@@ -102,11 +110,26 @@ pub fn model_force_integral(push: &Push, p: &[f64; 4]) -> f64 {
 /// branches `p` = [E1, E2, c1_load, c2_load] and unloading viscosities
 /// `c_unload`, switched at release (Eqs. 2.27, 5.2, 5.6 with the 1D model of
 /// `rheology::dual`). None if a parameter is invalid.
-pub fn final_displacement(push: &Push, p: &[f64; 4], c_unload: [f64; 2], t_recover: f64) -> Option<f64> {
-    let params = FiveElementParams::from_load_unload(p[0], p[1], p[2], c_unload[0], p[3], c_unload[1], push.c3);
+pub fn final_displacement(
+    push: &Push,
+    p: &[f64; 4],
+    c_unload: [f64; 2],
+    t_recover: f64,
+) -> Option<f64> {
+    let params = FiveElementParams::from_load_unload(
+        p[0],
+        p[1],
+        p[2],
+        c_unload[0],
+        p[3],
+        c_unload[1],
+        push.c3,
+    );
     let m = FiveElement1d::new(params).ok()?;
     if t_recover.is_infinite() {
-        return m.residual_strain(push.v, push.t_push, push.t_hold, true).ok();
+        return m
+            .residual_strain(push.v, push.t_push, push.t_hold, true)
+            .ok();
     }
     let state = m.push_hold_state(push.v, push.t_push, push.t_push + push.t_hold);
     let rec = m.recover(&state, t_recover, Kappa::Unload).ok()?;

@@ -141,10 +141,30 @@ impl Experiment {
     /// Checks everything that [`load_experiment`] checks, for an experiment
     /// built in memory; errors name `file` = "<experiment>/<part>".
     pub fn validate(&self) -> Result<(), ExperimentError> {
-        let f = |part: &str| format!("{}/{}", if self.dir.is_empty() { "<experiment>" } else { &self.dir }, part);
-        validate_meta(&self.object, &self.protocol, &self.model, &f("experiment.toml"), "")?;
+        let f = |part: &str| {
+            format!(
+                "{}/{}",
+                if self.dir.is_empty() {
+                    "<experiment>"
+                } else {
+                    &self.dir
+                },
+                part
+            )
+        };
+        validate_meta(
+            &self.object,
+            &self.protocol,
+            &self.model,
+            &f("experiment.toml"),
+            "",
+        )?;
         if self.t.len() != self.force.len() {
-            return Err(invalid(&f("force.csv"), 0, format!("{} times but {} forces", self.t.len(), self.force.len())));
+            return Err(invalid(
+                &f("force.csv"),
+                0,
+                format!("{} times but {} forces", self.t.len(), self.force.len()),
+            ));
         }
         check_force(&self.t, &self.force, &f("force.csv"), &|i| i + 2)?;
         check_markers(&self.markers, &self.object, &f("markers.csv"), &|i| i + 2)?;
@@ -218,7 +238,10 @@ fn validate_meta(
             return Err(invalid(
                 file,
                 line_of(text, "protocol", "push_width"),
-                format!("[protocol] push_width = {w} m exceeds the object width {} m", o.width),
+                format!(
+                    "[protocol] push_width = {w} m exceeds the object width {} m",
+                    o.width
+                ),
             ));
         }
     }
@@ -254,13 +277,28 @@ fn check_force(
     }
     for i in 0..t.len() {
         if !t[i].is_finite() {
-            return Err(invalid(file, line(i), format!("t = {} is not a finite number (s)", t[i])));
+            return Err(invalid(
+                file,
+                line(i),
+                format!("t = {} is not a finite number (s)", t[i]),
+            ));
         }
         if !f[i].is_finite() {
-            return Err(invalid(file, line(i), format!("force = {} is not a finite number (N)", f[i])));
+            return Err(invalid(
+                file,
+                line(i),
+                format!("force = {} is not a finite number (N)", f[i]),
+            ));
         }
         if t[i] < 0.0 {
-            return Err(invalid(file, line(i), format!("t = {} s is negative (time starts at the push, t = 0)", t[i])));
+            return Err(invalid(
+                file,
+                line(i),
+                format!(
+                    "t = {} s is negative (time starts at the push, t = 0)",
+                    t[i]
+                ),
+            ));
         }
         if i > 0 && t[i] <= t[i - 1] {
             return Err(invalid(
@@ -284,7 +322,11 @@ fn check_markers(
     line: &dyn Fn(usize) -> usize,
 ) -> Result<(), ExperimentError> {
     if m.is_empty() {
-        return Err(invalid(file, 0, "no markers (need at least one row)".into()));
+        return Err(invalid(
+            file,
+            0,
+            "no markers (need at least one row)".into(),
+        ));
     }
     let tol = 1e-6 * o.width.max(o.height);
     for (i, mk) in m.iter().enumerate() {
@@ -292,7 +334,11 @@ fn check_markers(
         let names = ["x0/y0", "x_held/y_held", "x_final/y_final"];
         for (p, name) in all.iter().zip(names) {
             if !(p[0].is_finite() && p[1].is_finite()) {
-                return Err(invalid(file, line(i), format!("{name} = ({}, {}) is not finite (m)", p[0], p[1])));
+                return Err(invalid(
+                    file,
+                    line(i),
+                    format!("{name} = ({}, {}) is not finite (m)", p[0], p[1]),
+                ));
             }
         }
         let [x, y] = mk.x0;
@@ -321,9 +367,13 @@ fn read_csv(
         .enumerate()
         .map(|(i, l)| (i + 1, l.trim()))
         .filter(|(_, l)| !l.is_empty() && !l.starts_with('#'));
-    let (hline, header) = lines
-        .next()
-        .ok_or_else(|| invalid(file, 0, format!("empty file (expected the header {})", columns.join(","))))?;
+    let (hline, header) = lines.next().ok_or_else(|| {
+        invalid(
+            file,
+            0,
+            format!("empty file (expected the header {})", columns.join(",")),
+        )
+    })?;
     let names: Vec<&str> = header.split(',').map(|s| s.trim()).collect();
     let mut idx = Vec::new();
     for c in columns {
@@ -355,10 +405,18 @@ fn read_csv(
         let mut row = Vec::with_capacity(columns.len());
         for (c, &k) in columns.iter().zip(&idx) {
             let v: f64 = cells[k].parse().map_err(|_| {
-                invalid(file, ln, format!("column '{c}': '{}' is not a number", cells[k]))
+                invalid(
+                    file,
+                    ln,
+                    format!("column '{c}': '{}' is not a number", cells[k]),
+                )
             })?;
             if !v.is_finite() {
-                return Err(invalid(file, ln, format!("column '{c}': {v} is not a finite number")));
+                return Err(invalid(
+                    file,
+                    ln,
+                    format!("column '{c}': {v} is not a finite number"),
+                ));
             }
             row.push(v);
         }
@@ -380,7 +438,8 @@ pub fn load_experiment(dir: &Path) -> Result<Experiment, ExperimentError> {
     let toml_path = dir.join("experiment.toml");
     let tfile = toml_path.display().to_string();
     let text = read_text(&toml_path)?;
-    let cfg: ExperimentToml = toml::from_str(&text).map_err(|e| invalid(&tfile, 0, e.to_string().trim_end().to_string()))?;
+    let cfg: ExperimentToml = toml::from_str(&text)
+        .map_err(|e| invalid(&tfile, 0, e.to_string().trim_end().to_string()))?;
     validate_meta(&cfg.object, &cfg.protocol, &cfg.model, &tfile, &text)?;
 
     let fpath = dir.join("force.csv");
@@ -391,7 +450,14 @@ pub fn load_experiment(dir: &Path) -> Result<Experiment, ExperimentError> {
     check_force(&t, &force, &ffile, &|i| flines[i])?;
     let t_rel = cfg.protocol.t_release();
     if t[0] > 0.05 * t_rel {
-        return Err(invalid(&ffile, flines[0], format!("the first sample is at t = {} s; force.csv must cover the push from t = 0", t[0])));
+        return Err(invalid(
+            &ffile,
+            flines[0],
+            format!(
+                "the first sample is at t = {} s; force.csv must cover the push from t = 0",
+                t[0]
+            ),
+        ));
     }
 
     let mpath = dir.join("markers.csv");
@@ -431,7 +497,11 @@ pub fn load_experiment(dir: &Path) -> Result<Experiment, ExperimentError> {
 }
 
 /// Writes `bytes` to `dir/name` atomically (temp file in the same folder + rename).
-pub(crate) fn write_atomic(dir: &Path, name: &str, bytes: &[u8]) -> Result<PathBuf, ExperimentError> {
+pub(crate) fn write_atomic(
+    dir: &Path,
+    name: &str,
+    bytes: &[u8],
+) -> Result<PathBuf, ExperimentError> {
     let path = dir.join(name);
     let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
     let werr = |e: std::io::Error| ExperimentError::Write {
@@ -476,7 +546,11 @@ pub fn write_experiment(dir: &Path, exp: &Experiment) -> Result<Vec<PathBuf>, Ex
         message: e.to_string(),
     })?;
     let mut out = Vec::new();
-    out.push(write_atomic(dir, "experiment.toml", experiment_toml(exp).as_bytes())?);
+    out.push(write_atomic(
+        dir,
+        "experiment.toml",
+        experiment_toml(exp).as_bytes(),
+    )?);
     let mut csv = String::from("t,force\n");
     for (t, f) in exp.t.iter().zip(&exp.force) {
         csv.push_str(&format!("{t},{f:e}\n"));

@@ -50,10 +50,19 @@ pub struct QuasiStatic {
 /// The rectangle mesh and (placeholder-material) FE model of an experiment:
 /// W × H face, `[model] mesh`, symmetric diagonals, density = mass/(W H T),
 /// plane strain with thickness T.
-pub fn experiment_model(exp: &Experiment, material: FiveElement) -> Result<FeModel<2>, EstimateError> {
+pub fn experiment_model(
+    exp: &Experiment,
+    material: FiveElement,
+) -> Result<FeModel<2>, EstimateError> {
     let o = &exp.object;
-    let mesh = rectangle(o.width, o.height, exp.model.mesh[0], exp.model.mesh[1], DiagonalPattern::Symmetric)
-        .map_err(|e| EstimateError::Model(e.to_string()))?;
+    let mesh = rectangle(
+        o.width,
+        o.height,
+        exp.model.mesh[0],
+        exp.model.mesh[1],
+        DiagonalPattern::Symmetric,
+    )
+    .map_err(|e| EstimateError::Model(e.to_string()))?;
     let density = o.mass / (o.width * o.height * o.thickness);
     FeModel::new(
         mesh,
@@ -92,12 +101,18 @@ impl QuasiStatic {
         Self::from_model(model, exp.protocol.push, exp.protocol.push_width)
     }
 
-    pub fn from_model(model: FeModel<2>, push: PushMode, push_width: Option<f64>) -> Result<Self, EstimateError> {
+    pub fn from_model(
+        model: FeModel<2>,
+        push: PushMode,
+        push_width: Option<f64>,
+    ) -> Result<Self, EstimateError> {
         let (jl, jm) = model.connection_matrices();
         let bottom = model.mesh.node_set("bottom").to_vec();
         let pushed = pushed_nodes(&model, push, push_width);
         if bottom.is_empty() || pushed.is_empty() {
-            return Err(EstimateError::Model("the mesh has no bottom or no pushed nodes".into()));
+            return Err(EstimateError::Model(
+                "the mesh has no bottom or no pushed nodes".into(),
+            ));
         }
         let n = model.n_dofs();
         let mut fixed = vec![false; n];
@@ -142,7 +157,9 @@ impl QuasiStatic {
     /// LU solve of the free–free block of M_γ.
     pub fn field(&self, gamma: f64, derivative: bool) -> Result<UnitField, EstimateError> {
         if !(gamma > -1.0 && gamma < 0.5) {
-            return Err(EstimateError::Numerical(format!("Poisson's ratio {gamma} outside (-1, 0.5)")));
+            return Err(EstimateError::Numerical(format!(
+                "Poisson's ratio {gamma} outside (-1, 0.5)"
+            )));
         }
         let (lam, mu) = self.lame(gamma);
         let n = self.model.n_dofs();
@@ -164,11 +181,14 @@ impl QuasiStatic {
         }
         let lu = SparseLu::factor(&t).map_err(|e| EstimateError::Numerical(e.to_string()))?;
         let rhs_full = self.mul((lam, mu), &u);
-        let mut b: Vec<f64> = (0..n).filter(|&d| self.free[d].is_some()).map(|d| -rhs_full[d]).collect();
+        let mut b: Vec<f64> = (0..n)
+            .filter(|&d| self.free[d].is_some())
+            .map(|d| -rhs_full[d])
+            .collect();
         lu.solve_in_place(&mut b);
-        for d in 0..n {
-            if let Some(f) = self.free[d] {
-                u[d] = b[f];
+        for (ud, fr) in u.iter_mut().zip(&self.free) {
+            if let Some(f) = fr {
+                *ud = b[*f];
             }
         }
         let mu_vec = self.mul((lam, mu), &u);
@@ -180,19 +200,33 @@ impl QuasiStatic {
             let (lm, mm) = self.lame(gamma - h);
             let dl = ((lp - lm) / (2.0 * h), (mp - mm) / (2.0 * h));
             let r = self.mul(dl, &u);
-            let mut b: Vec<f64> = (0..n).filter(|&d| self.free[d].is_some()).map(|d| -r[d]).collect();
+            let mut b: Vec<f64> = (0..n)
+                .filter(|&d| self.free[d].is_some())
+                .map(|d| -r[d])
+                .collect();
             lu.solve_in_place(&mut b);
             let mut dv = vec![0.0; n];
-            for d in 0..n {
-                if let Some(f) = self.free[d] {
-                    dv[d] = b[f];
+            for (vd, fr) in dv.iter_mut().zip(&self.free) {
+                if let Some(f) = fr {
+                    *vd = b[*f];
                 }
             }
             let a = self.mul((lam, mu), &dv);
-            dk = Some(self.bottom.iter().map(|&b| r[2 * b + 1] + a[2 * b + 1]).sum());
+            dk = Some(
+                self.bottom
+                    .iter()
+                    .map(|&b| r[2 * b + 1] + a[2 * b + 1])
+                    .sum(),
+            );
             du = Some(dv);
         }
-        Ok(UnitField { gamma, u, k, du, dk })
+        Ok(UnitField {
+            gamma,
+            u,
+            k,
+            du,
+            dk,
+        })
     }
 }
 

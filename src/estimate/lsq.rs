@@ -166,7 +166,10 @@ pub fn minimize(
         .with_stepbound(settings.stepbound);
     let (p, report) = lm.minimize(p);
     let x = p.x.as_slice().to_vec();
-    let objective = p.r.as_ref().map(|r| r.norm_squared()).unwrap_or(f64::INFINITY);
+    let objective =
+        p.r.as_ref()
+            .map(|r| r.norm_squared())
+            .unwrap_or(f64::INFINITY);
     let mut history = p.history.into_inner();
     if history.last().is_none_or(|h| h.x != x) {
         let it = history.len();

@@ -63,7 +63,10 @@ pub enum EstimateError {
     #[error(transparent)]
     Experiment(#[from] ExperimentError),
     #[error("estimate option '{field}': {message}")]
-    Option { field: &'static str, message: String },
+    Option {
+        field: &'static str,
+        message: String,
+    },
     #[error("model of the experiment: {0}")]
     Model(String),
     #[error("numerical failure: {0}")]
@@ -183,9 +186,16 @@ impl EstimateOptions {
                 return bad("starts", "needs at least one point".into());
             }
             for p in s {
-                let n = if self.constraint == Constraint::SumC { 3 } else { 4 };
+                let n = if self.constraint == Constraint::SumC {
+                    3
+                } else {
+                    4
+                };
                 if p[..n].iter().any(|v| !(v.is_finite() && *v > 0.0)) {
-                    return bad("starts", format!("{p:?}: E1, E2, c1, c2 must be finite and > 0"));
+                    return bad(
+                        "starts",
+                        format!("{p:?}: E1, E2, c1, c2 must be finite and > 0"),
+                    );
                 }
             }
         }
@@ -212,8 +222,14 @@ impl EstimateOptions {
     /// (E, c) bounds as log boxes.
     pub fn bounds(&self) -> (LogBox, LogBox) {
         (
-            LogBox { lo: self.e_bounds[0], hi: self.e_bounds[1] },
-            LogBox { lo: self.c_bounds[0], hi: self.c_bounds[1] },
+            LogBox {
+                lo: self.e_bounds[0],
+                hi: self.e_bounds[1],
+            },
+            LogBox {
+                lo: self.c_bounds[0],
+                hi: self.c_bounds[1],
+            },
         )
     }
 
@@ -353,14 +369,22 @@ pub fn fit_gamma(
     let resid = |x: &[f64]| -> Option<Vec<f64>> {
         let f = qs.field(gamma_of(x[0]), false).ok()?;
         let v = interp.eval(&f.u);
-        Some(v.iter().zip(&meas).flat_map(|(a, b)| [d * a[0] - b[0], d * a[1] - b[1]]).collect())
+        Some(
+            v.iter()
+                .zip(&meas)
+                .flat_map(|(a, b)| [d * a[0] - b[0], d * a[1] - b[1]])
+                .collect(),
+        )
     };
     let jac = |x: &[f64]| -> Option<DMatrix<f64>> {
         let g = gamma_of(x[0]);
         let f = qs.field(g, true).ok()?;
         let dv = interp.eval(f.du.as_ref()?);
         let dg = 0.5 * sigmoid(x[0]) * (1.0 - sigmoid(x[0]));
-        let col: Vec<f64> = dv.iter().flat_map(|a| [d * a[0] * dg, d * a[1] * dg]).collect();
+        let col: Vec<f64> = dv
+            .iter()
+            .flat_map(|a| [d * a[0] * dg, d * a[1] * dg])
+            .collect();
         Some(DMatrix::from_column_slice(col.len(), 1, &col))
     };
     let mut reports = Vec::new();
@@ -383,7 +407,9 @@ pub fn fit_gamma(
     }
     let best = best.ok_or_else(|| EstimateError::Numerical("no γ start".into()))?;
     if !best.objective.is_finite() {
-        return Err(EstimateError::Numerical("the held-shape objective is not finite at any start".into()));
+        return Err(EstimateError::Numerical(
+            "the held-shape objective is not finite at any start".into(),
+        ));
     }
     Ok(GammaFit {
         gamma: gamma_of(best.x[0]),
@@ -448,16 +474,26 @@ enum Coords {
 impl Coords {
     fn to_params(self, x: &[f64]) -> [f64; 4] {
         match self {
-            Coords::Free(e, c) => [e.to_param(x[0]), e.to_param(x[1]), c.to_param(x[2]), c.to_param(x[3])],
+            Coords::Free(e, c) => [
+                e.to_param(x[0]),
+                e.to_param(x[1]),
+                c.to_param(x[2]),
+                c.to_param(x[3]),
+            ],
             Coords::SumC(e, s, lo) => {
                 let c1 = lo + (s - 2.0 * lo) * sigmoid(x[2]);
                 [e.to_param(x[0]), e.to_param(x[1]), c1, s - c1]
             }
         }
     }
-    fn from_params(self, p: &[f64; 4]) -> Vec<f64> {
+    fn to_coords(self, p: &[f64; 4]) -> Vec<f64> {
         match self {
-            Coords::Free(e, c) => vec![e.from_param(p[0]), e.from_param(p[1]), c.from_param(p[2]), c.from_param(p[3])],
+            Coords::Free(e, c) => vec![
+                e.from_param(p[0]),
+                e.from_param(p[1]),
+                c.from_param(p[2]),
+                c.from_param(p[3]),
+            ],
             Coords::SumC(e, s, lo) => vec![
                 e.from_param(p[0]),
                 e.from_param(p[1]),
@@ -468,12 +504,21 @@ impl Coords {
     /// Jacobian of the force w.r.t. x from the gradient w.r.t. (ln E, ln c).
     fn chain(self, x: &[f64], g: &[f64; 4]) -> Vec<f64> {
         match self {
-            Coords::Free(e, c) => vec![g[0] * e.dlog(x[0]), g[1] * e.dlog(x[1]), g[2] * c.dlog(x[2]), g[3] * c.dlog(x[3])],
+            Coords::Free(e, c) => vec![
+                g[0] * e.dlog(x[0]),
+                g[1] * e.dlog(x[1]),
+                g[2] * c.dlog(x[2]),
+                g[3] * c.dlog(x[3]),
+            ],
             Coords::SumC(e, s, lo) => {
                 let p = self.to_params(x);
                 let f = sigmoid(x[2]);
                 let ds = (s - 2.0 * lo) * f * (1.0 - f);
-                vec![g[0] * e.dlog(x[0]), g[1] * e.dlog(x[1]), (g[2] / p[2] - g[3] / p[3]) * ds]
+                vec![
+                    g[0] * e.dlog(x[0]),
+                    g[1] * e.dlog(x[1]),
+                    (g[2] / p[2] - g[3] / p[3]) * ds,
+                ]
             }
         }
     }
@@ -514,7 +559,12 @@ pub fn fit_force(
     let resid = |x: &[f64]| -> Option<Vec<f64>> {
         let p = coords.to_params(x);
         match &simf {
-            None => Some(ts.iter().zip(&fs).map(|(&t, &f)| calc::force(push, &p, t) - f).collect()),
+            None => Some(
+                ts.iter()
+                    .zip(&fs)
+                    .map(|(&t, &f)| calc::force(push, &p, t) - f)
+                    .collect(),
+            ),
             Some(s) => {
                 let m = s.force(&p).ok()?;
                 Some(m.iter().zip(&fs).map(|(a, b)| a - b).collect())
@@ -541,7 +591,7 @@ pub fn fit_force(
             p0[2] = p0[2].clamp(0.02 * sv, 0.98 * sv);
             p0[3] = sv - p0[2];
         }
-        let x0 = coords.from_params(&p0);
+        let x0 = coords.to_coords(&p0);
         let out = match method {
             ForceMethod::Calc => minimize(&x0, &resid, Some(&jac), settings),
             ForceMethod::Sim => minimize(&x0, &resid, None, settings),
@@ -567,8 +617,11 @@ pub fn fit_force(
             best = Some((p, out.objective));
         }
     }
-    let (params, objective) =
-        best.ok_or_else(|| EstimateError::Numerical("the force fit failed from every start (non-finite objective)".into()))?;
+    let (params, objective) = best.ok_or_else(|| {
+        EstimateError::Numerical(
+            "the force fit failed from every start (non-finite objective)".into(),
+        )
+    })?;
     Ok(ForceFit {
         params,
         objective,
@@ -596,9 +649,17 @@ pub fn fit_dual(
     let meas: Vec<[f64; 2]> = exp.markers.iter().map(|m| m.final_displacement()).collect();
     let trec = exp.protocol.t_recover;
     let resid = |x: &[f64]| -> Option<Vec<f64>> {
-        let cu = [x[0].exp().clamp(cb.lo, cb.hi), x[1].exp().clamp(cb.lo, cb.hi)];
+        let cu = [
+            x[0].exp().clamp(cb.lo, cb.hi),
+            x[1].exp().clamp(cb.lo, cb.hi),
+        ];
         let s = calc::final_displacement(push, p, cu, trec)?;
-        Some(uhat.iter().zip(&meas).flat_map(|(a, b)| [s * a[0] - b[0], s * a[1] - b[1]]).collect())
+        Some(
+            uhat.iter()
+                .zip(&meas)
+                .flat_map(|(a, b)| [s * a[0] - b[0], s * a[1] - b[1]])
+                .collect(),
+        )
     };
     let x0 = [p[2].ln(), p[3].ln()];
     // plain log coordinates with a small initial trust region: the problem
@@ -616,7 +677,10 @@ pub fn fit_dual(
             [out.x[0].exp(), out.x[1].exp()]
         )));
     }
-    let cu = [out.x[0].exp().clamp(cb.lo, cb.hi), out.x[1].exp().clamp(cb.lo, cb.hi)];
+    let cu = [
+        out.x[0].exp().clamp(cb.lo, cb.hi),
+        out.x[1].exp().clamp(cb.lo, cb.hi),
+    ];
     Ok(DualFit {
         c_unload: cu,
         objective: out.objective,
@@ -642,13 +706,21 @@ fn rms(a: &[f64]) -> f64 {
 }
 
 fn marker_rms(a: &[[f64; 2]], b: &[[f64; 2]]) -> f64 {
-    let d: Vec<f64> = a.iter().zip(b).map(|(p, q)| ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2)).sqrt()).collect();
+    let d: Vec<f64> = a
+        .iter()
+        .zip(b)
+        .map(|(p, q)| ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2)).sqrt())
+        .collect();
     rms(&d)
 }
 
 /// Least-squares scale s minimizing Σ‖s û_m − Δ_m‖².
 fn scale_fit(uhat: &[[f64; 2]], disp: &[[f64; 2]]) -> f64 {
-    let num: f64 = uhat.iter().zip(disp).map(|(a, b)| a[0] * b[0] + a[1] * b[1]).sum();
+    let num: f64 = uhat
+        .iter()
+        .zip(disp)
+        .map(|(a, b)| a[0] * b[0] + a[1] * b[1])
+        .sum();
     let den: f64 = uhat.iter().map(|a| a[0] * a[0] + a[1] * a[1]).sum();
     num / den
 }
@@ -678,8 +750,11 @@ pub fn estimate(exp: &Experiment, opts: &EstimateOptions) -> Result<EstimateRepo
         k: field.k,
         c3: exp.model.c3,
     };
-    if !(field.k > 0.0) {
-        return Err(EstimateError::Numerical(format!("force factor k(γ) = {} is not positive", field.k)));
+    if field.k.is_nan() || field.k <= 0.0 {
+        return Err(EstimateError::Numerical(format!(
+            "force factor k(γ) = {} is not positive",
+            field.k
+        )));
     }
 
     // Step 2
@@ -700,7 +775,10 @@ pub fn estimate(exp: &Experiment, opts: &EstimateOptions) -> Result<EstimateRepo
         (None, Constraint::None) => FREE_STARTS.to_vec(),
         (None, Constraint::SumC) => SUMC_STARTS.to_vec(),
     };
-    let n_st = opts.max_starts.unwrap_or(all_starts.len()).min(all_starts.len());
+    let n_st = opts
+        .max_starts
+        .unwrap_or(all_starts.len())
+        .min(all_starts.len());
     let starts = &all_starts[..n_st];
 
     // Σc refined with the calculated model (recovery, quadrature)
@@ -711,14 +789,27 @@ pub fn estimate(exp: &Experiment, opts: &EstimateOptions) -> Result<EstimateRepo
     if opts.constraint == Constraint::SumC && opts.refine_sum_c {
         let (ts, _) = fit_samples(exp);
         for _ in 0..10 {
-            let f = fit_force(exp, &push, gamma, Some(sum_c), ForceMethod::Calc, starts, &settings, opts.sim_dt, opts.bounds())?;
+            let f = fit_force(
+                exp,
+                &push,
+                gamma,
+                Some(sum_c),
+                ForceMethod::Calc,
+                starts,
+                &settings,
+                opts.sim_dt,
+                opts.bounds(),
+            )?;
             let p = f.params;
             let s_inf = calc::final_displacement(&push, &p, [p[2], p[3]], f64::INFINITY);
             let s_fin = calc::final_displacement(&push, &p, [p[2], p[3]], pr.t_recover);
-            let (Some(si), Some(sf)) = (s_inf, s_fin) else { break };
+            let (Some(si), Some(sf)) = (s_inf, s_fin) else {
+                break;
+            };
             let fac = si / sf;
             let model: Vec<f64> = ts.iter().map(|&t| calc::force(&push, &p, t)).collect();
-            let quad = calc::model_force_integral(&push, &p) - calc::force_integral(&ts, &model, pr.t_release());
+            let quad = calc::model_force_integral(&push, &p)
+                - calc::force_integral(&ts, &model, pr.t_release());
             let new = (integral + quad) / (field.k * d_final * fac);
             if !(new.is_finite() && new > 0.0) {
                 break;
@@ -737,7 +828,17 @@ pub fn estimate(exp: &Experiment, opts: &EstimateOptions) -> Result<EstimateRepo
     // Step 3
     let t3 = Instant::now();
     let constraint_sc = (opts.constraint == Constraint::SumC).then_some(sum_c);
-    let ffit = fit_force(exp, &push, gamma, constraint_sc, opts.method, starts, &settings, opts.sim_dt, opts.bounds())?;
+    let ffit = fit_force(
+        exp,
+        &push,
+        gamma,
+        constraint_sc,
+        opts.method,
+        starts,
+        &settings,
+        opts.sim_dt,
+        opts.bounds(),
+    )?;
     let force_time = t3.elapsed().as_secs_f64();
     let p = ffit.params;
 
@@ -770,8 +871,12 @@ pub fn estimate(exp: &Experiment, opts: &EstimateOptions) -> Result<EstimateRepo
     let d = exp.applied_displacement();
     let held_fit: Vec<[f64; 2]> = uhat.iter().map(|a| [d * a[0], d * a[1]]).collect();
     let s_model = calc::final_displacement(&push, &p, c_unload, pr.t_recover).unwrap_or(f64::NAN);
-    let s_model_inf = calc::final_displacement(&push, &p, c_unload, f64::INFINITY).unwrap_or(f64::NAN);
-    let final_fit: Vec<[f64; 2]> = uhat.iter().map(|a| [s_model * a[0], s_model * a[1]]).collect();
+    let s_model_inf =
+        calc::final_displacement(&push, &p, c_unload, f64::INFINITY).unwrap_or(f64::NAN);
+    let final_fit: Vec<[f64; 2]> = uhat
+        .iter()
+        .map(|a| [s_model * a[0], s_model * a[1]])
+        .collect();
     let fit = json!({
         "force_rms": rms(&f_res),
         "force_objective": f_res.iter().map(|v| v * v).sum::<f64>(),
@@ -783,7 +888,12 @@ pub fn estimate(exp: &Experiment, opts: &EstimateOptions) -> Result<EstimateRepo
         "top_residual_model_infinite_recovery": s_model_inf,
         "top_residual_rel_error": (s_model - d_final) / d_final,
     });
-    let to_pos = |dd: &[[f64; 2]]| -> Vec<[f64; 2]> { x0.iter().zip(dd).map(|(a, b)| [a[0] + b[0], a[1] + b[1]]).collect() };
+    let to_pos = |dd: &[[f64; 2]]| -> Vec<[f64; 2]> {
+        x0.iter()
+            .zip(dd)
+            .map(|(a, b)| [a[0] + b[0], a[1] + b[1]])
+            .collect()
+    };
 
     let mut convergence = Vec::new();
     for (i, s) in gfit.starts.iter().enumerate() {
@@ -857,7 +967,10 @@ pub fn estimate(exp: &Experiment, opts: &EstimateOptions) -> Result<EstimateRepo
 /// Writes `<preset_name>.toml` (a one-preset file that a trial accepts as
 /// `[material] file = "..."`), `report.json`, `force.svg`, `markers.svg`,
 /// `convergence.svg` into `dir` (created if missing), each whole or not at all.
-pub fn write_estimate_outputs(dir: &Path, report: &EstimateReport) -> Result<Vec<PathBuf>, EstimateError> {
+pub fn write_estimate_outputs(
+    dir: &Path,
+    report: &EstimateReport,
+) -> Result<Vec<PathBuf>, EstimateError> {
     std::fs::create_dir_all(dir).map_err(|e| EstimateError::Write {
         path: dir.display().to_string(),
         message: e.to_string(),
@@ -877,7 +990,9 @@ pub fn write_estimate_outputs(dir: &Path, report: &EstimateReport) -> Result<Vec
         ),
         &report.estimate.material(),
     );
-    out.push(experiment::write_atomic(dir, &format!("{name}.toml"), toml.as_bytes()).map_err(werr)?);
+    out.push(
+        experiment::write_atomic(dir, &format!("{name}.toml"), toml.as_bytes()).map_err(werr)?,
+    );
     let json = serde_json::to_vec_pretty(report).map_err(|e| EstimateError::Write {
         path: dir.join("report.json").display().to_string(),
         message: e.to_string(),

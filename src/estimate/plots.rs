@@ -2,7 +2,9 @@
 //! held and final markers, convergence curves (cf. thesis Figs. 6.6–6.9).
 
 use super::{EstimateError, EstimateReport};
-use crate::output::plot::{write_line_plot, write_markers_plot, Band, LinePlot, MarkerSet, Series, SeriesStyle};
+use crate::output::plot::{
+    write_line_plot, write_markers_plot, Band, LinePlot, MarkerSet, Series, SeriesStyle,
+};
 use std::path::{Path, PathBuf};
 
 fn perr(e: crate::output::plot::PlotError) -> EstimateError {
@@ -25,7 +27,11 @@ pub fn write_plots(dir: &Path, r: &EstimateReport) -> Result<Vec<PathBuf>, Estim
                 y: d.force_measured.clone(),
                 style: SeriesStyle::Crosses,
             },
-            Series::line(format!("fitted ({:?})", r.options.method).to_lowercase(), d.t.clone(), d.force_fitted.clone()),
+            Series::line(
+                format!("fitted ({:?})", r.options.method).to_lowercase(),
+                d.t.clone(),
+                d.force_fitted.clone(),
+            ),
         ];
         if let Some((label, f)) = &d.force_alt {
             series.push(Series::line(label.clone(), d.t.clone(), f.clone()));
@@ -78,7 +84,12 @@ pub fn write_plots(dir: &Path, r: &EstimateReport) -> Result<Vec<PathBuf>, Estim
     out.push(path);
     for (file, prefix, title, unit) in [
         ("convergence.svg", "force", "force fit", "N^2"),
-        ("gamma_convergence.svg", "gamma", "held-shape fit (gamma)", "m^2"),
+        (
+            "gamma_convergence.svg",
+            "gamma",
+            "held-shape fit (gamma)",
+            "m^2",
+        ),
     ] {
         let series: Vec<Series> = d
             .convergence

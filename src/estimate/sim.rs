@@ -25,7 +25,12 @@ pub struct SimForce {
 
 impl SimForce {
     /// `dt` = the implicit integrator's (largest) step (s).
-    pub fn new(exp: &Experiment, gamma: f64, dt: f64, times: Vec<f64>) -> Result<Self, EstimateError> {
+    pub fn new(
+        exp: &Experiment,
+        gamma: f64,
+        dt: f64,
+        times: Vec<f64>,
+    ) -> Result<Self, EstimateError> {
         let c3 = exp.model.c3;
         let base = experiment_model(exp, FiveElement::single(gamma, 1e4, 1e4, 1e6, 1e5, c3))?;
         let mut spec = exp.protocol.clone();
@@ -50,11 +55,16 @@ impl SimForce {
     pub fn force(&self, p: &[f64; 4]) -> Result<Vec<f64>, EstimateError> {
         let mut model = self.base.clone();
         let m = FiveElement::single(self.gamma, p[0], p[1], p[2], p[3], self.c3);
-        m.validate().map_err(|e| EstimateError::Numerical(e.to_string()))?;
+        m.validate()
+            .map_err(|e| EstimateError::Numerical(e.to_string()))?;
         model.materials[0] = m;
         let r = run_protocol(&model, &self.spec, &self.integ, self.sample, &[], |_| {})
             .map_err(|e| EstimateError::Simulation(e.to_string()))?;
-        Ok(self.times.iter().map(|&t| interp(&r.t, &r.bottom_force, t)).collect())
+        Ok(self
+            .times
+            .iter()
+            .map(|&t| interp(&r.t, &r.bottom_force, t))
+            .collect())
     }
 }
 

@@ -17,7 +17,10 @@ use rand_distr::{Distribution, Normal};
 #[derive(Debug, thiserror::Error)]
 pub enum SynthError {
     #[error("synth option '{field}': {message}")]
-    Option { field: &'static str, message: String },
+    Option {
+        field: &'static str,
+        message: String,
+    },
     #[error("{file}: {message}")]
     Trial { file: String, message: String },
 }
@@ -62,13 +65,22 @@ impl SynthOptions {
     pub fn validate(&self) -> Result<(), SynthError> {
         let bad = |field, message: String| Err(SynthError::Option { field, message });
         if !(self.noise_force >= 0.0 && self.noise_force.is_finite()) {
-            return bad("noise_force", format!("must be >= 0 N, got {}", self.noise_force));
+            return bad(
+                "noise_force",
+                format!("must be >= 0 N, got {}", self.noise_force),
+            );
         }
         if !(self.noise_markers >= 0.0 && self.noise_markers.is_finite()) {
-            return bad("noise_markers", format!("must be >= 0 m, got {}", self.noise_markers));
+            return bad(
+                "noise_markers",
+                format!("must be >= 0 m, got {}", self.noise_markers),
+            );
         }
         if self.markers[0] == 0 || self.markers[1] == 0 {
-            return bad("markers", format!("grid must be at least 1x1, got {:?}", self.markers));
+            return bad(
+                "markers",
+                format!("grid must be at least 1x1, got {:?}", self.markers),
+            );
         }
         if let Some(dt) = self.force_interval {
             if !(dt > 0.0 && dt.is_finite()) {
@@ -109,7 +121,9 @@ pub fn synthesize(trial: &ResolvedTrial, opts: &SynthOptions) -> Result<Experime
     };
     let c = &trial.config;
     if c.object.shape != ShapeKind::Rectangle {
-        return Err(terr("synth needs a rectangle object (experiments are W x H blocks)".into()));
+        return Err(terr(
+            "synth needs a rectangle object (experiments are W x H blocks)".into(),
+        ));
     }
     let width = c.object.width.unwrap_or_default();
     let height = c.object.height.unwrap_or_default();
@@ -119,7 +133,8 @@ pub fn synthesize(trial: &ResolvedTrial, opts: &SynthOptions) -> Result<Experime
         spec.t_recover = t;
     }
     let interval = opts.force_interval.unwrap_or(c.output.sample_interval);
-    let r = run_protocol(&model, &spec, &c.integrator, interval, &[], |_| {}).map_err(|e| terr(format!("simulation failed: {e}")))?;
+    let r = run_protocol(&model, &spec, &c.integrator, interval, &[], |_| {})
+        .map_err(|e| terr(format!("simulation failed: {e}")))?;
     let shape = |name: &str| {
         r.shapes
             .iter()
@@ -137,7 +152,14 @@ pub fn synthesize(trial: &ResolvedTrial, opts: &SynthOptions) -> Result<Experime
     };
     let [nx, ny] = opts.markers;
     let pts: Vec<[f64; 2]> = (0..ny)
-        .flat_map(|j| (0..nx).map(move |i| [width * (i as f64 + 0.5) / nx as f64, height * (j as f64 + 0.5) / ny as f64]))
+        .flat_map(|j| {
+            (0..nx).map(move |i| {
+                [
+                    width * (i as f64 + 0.5) / nx as f64,
+                    height * (j as f64 + 0.5) / ny as f64,
+                ]
+            })
+        })
         .collect();
     let interp = Interpolator::new(&model, &pts).map_err(|e| terr(e.to_string()))?;
     let uh = interp.eval(&disp(&held));
@@ -191,7 +213,10 @@ pub fn synthesize(trial: &ResolvedTrial, opts: &SynthOptions) -> Result<Experime
         prov.insert(k.into(), v.into());
     }
     prov.insert("seed".into(), (opts.seed as i64).into());
-    prov.insert("markers".into(), toml::Value::Array(vec![(nx as i64).into(), (ny as i64).into()]));
+    prov.insert(
+        "markers".into(),
+        toml::Value::Array(vec![(nx as i64).into(), (ny as i64).into()]),
+    );
     prov.insert("residual_top_center".into(), r.residual_top_center.into());
     let exp = Experiment {
         name: opts.name.clone().unwrap_or_else(|| c.name.clone()),
@@ -216,6 +241,7 @@ pub fn synthesize(trial: &ResolvedTrial, opts: &SynthOptions) -> Result<Experime
         provenance: Some(prov),
         dir: String::new(),
     };
-    exp.validate().map_err(|e| terr(format!("synthetic experiment invalid: {e}")))?;
+    exp.validate()
+        .map_err(|e| terr(format!("synthetic experiment invalid: {e}")))?;
     Ok(exp)
 }
