@@ -38,6 +38,61 @@ enum Command {
     },
     /// List the material presets.
     Materials,
+    /// Fit material parameters to a compression experiment (thesis 5.2).
+    Estimate {
+        /// Experiment folder (experiment.toml, force.csv, markers.csv).
+        experiment: PathBuf,
+        /// Output folder: preset TOML, report.json, pictures.
+        #[arg(long, default_value = "out/estimate")]
+        out: PathBuf,
+        /// Step-3 force model: "calc" (Eqs. 5.4, 5.5) or "sim" (iterated FE simulation).
+        #[arg(long, default_value = "calc", value_parser = ["calc", "sim"])]
+        method: String,
+        /// "sum-c" (Σc from the final shape, Eq. 5.2) or "none" (6.3.4).
+        #[arg(long, default_value = "none", value_parser = ["sum-c", "none"])]
+        constraint: String,
+        /// Also fit c_unload to the final shape (dual moduli, Eqs. 5.6, 5.7).
+        #[arg(long)]
+        dual: bool,
+        /// Use at most this many of the start points.
+        #[arg(long)]
+        starts: Option<usize>,
+        /// Name of the written preset.
+        #[arg(long, default_value = "estimated")]
+        name: String,
+        /// Largest step of the simulation-based fit (s).
+        #[arg(long, default_value_t = 0.2)]
+        sim_dt: f64,
+    },
+    /// Write a synthetic experiment folder from a simulated trial.
+    Synth {
+        /// Trial file.
+        trial: PathBuf,
+        /// Experiment folder to write.
+        #[arg(long)]
+        out: PathBuf,
+        /// Standard deviation of Gaussian noise on the force (N).
+        #[arg(long, default_value_t = 0.0)]
+        noise_force: f64,
+        /// Standard deviation of Gaussian noise on marker coordinates (m).
+        #[arg(long, default_value_t = 0.0)]
+        noise_markers: f64,
+        /// Random seed.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Marker grid NXxNY.
+        #[arg(long, default_value = "5x5")]
+        markers: String,
+        /// Force sampling interval (s); default: the trial's sample interval.
+        #[arg(long)]
+        force_interval: Option<f64>,
+        /// Recovery time before the final photo (s); default: the trial's.
+        #[arg(long)]
+        t_recover: Option<f64>,
+        /// Experiment name.
+        #[arg(long)]
+        name: Option<String>,
+    },
     /// Print speed figures of the reference trials.
     Bench {
         /// Trial file to time (default: the shipped sweets material 1 dual-moduli trial).
@@ -52,6 +107,9 @@ enum Command {
         /// Integrator ("implicit" or "rk4").
         #[arg(long, default_value = "implicit")]
         integrator: String,
+        /// Skip the parameter-estimation timings.
+        #[arg(long)]
+        no_estimate: bool,
     },
 }
 
@@ -209,16 +267,176 @@ fn cmd_bench(
     Ok(())
 }
 
+#[allow(clippy::too_many_arguments)]
+fn cmd_estimate(
+    experiment: PathBuf,
+    out: PathBuf,
+    method: String,
+    constraint: String,
+    dual: bool,
+    starts: Option<usize>,
+    name: String,
+    sim_dt: f64,
+) -> Result<()> {
+    use rheograsp::estimate::{estimate, experiment::load_experiment, write_estimate_outputs};
+    use rheograsp::estimate::{Constraint, EstimateOptions, ForceMethod};
+    let opts = EstimateOptions {
+        method: if method == "sim" {
+            ForceMethod::Sim
+        } else {
+            ForceMethod::Calc
+        },
+        constraint: if constraint == "sum-c" {
+            Constraint::SumC
+        } else {
+            Constraint::None
+        },
+        dual,
+        max_starts: starts,
+        preset_name: name,
+        sim_dt,
+        ..EstimateOptions::default()
+    };
+    opts.validate()?;
+    let exp = load_experiment(&experiment)?;
+    let report = estimate(&exp, &opts)?;
+    let written = write_estimate_outputs(&out, &report)?;
+    let e = &report.estimate;
+    println!(
+        "estimate ({method}, constraint {constraint}{}) in {:.3} s:",
+        if dual { ", dual moduli" } else { "" },
+        report.wall_time
+    );
+    println!(
+        "  gamma {:.4}  E1 {:.4e} Pa  E2 {:.4e} Pa  c1 {:.4e} Pa s  c2 {:.4e} Pa s  c3 {:.1} Pa s",
+        e.gamma, e.E1, e.E2, e.c1, e.c2, e.c3
+    );
+    println!(
+        "  alpha1 {:.4e}  alpha2 {:.4e}  sum_c {:.4e} Pa s",
+        e.alpha1, e.alpha2, e.sum_c
+    );
+    if let Some(f) = report.fit.get("force_rms") {
+        println!("  force rms {f} N");
+    }
+    if let Some(f) = report.fit.get("top_residual_rel_error") {
+        println!("  final-shape top residual relative error {f}");
+    }
+    println!("wrote:");
+    for p in written {
+        println!("  {}", p.display());
+    }
+    Ok(())
+}
+
+#[allow(clippy::too_many_arguments)]
+fn cmd_synth(
+    trial: PathBuf,
+    out: PathBuf,
+    noise_force: f64,
+    noise_markers: f64,
+    seed: u64,
+    markers: String,
+    force_interval: Option<f64>,
+    t_recover: Option<f64>,
+    name: Option<String>,
+) -> Result<()> {
+    use rheograsp::estimate::experiment::write_experiment;
+    use rheograsp::estimate::synth::{parse_grid, synthesize, SynthOptions};
+    let opts = SynthOptions {
+        noise_force,
+        noise_markers,
+        seed,
+        markers: parse_grid(&markers).context("--markers")?,
+        force_interval,
+        t_recover,
+        name,
+    };
+    opts.validate()?;
+    let t = load_trial(&trial)?;
+    let exp = synthesize(&t, &opts)?;
+    let written = write_experiment(&out, &exp)?;
+    println!(
+        "synthetic experiment from {} (seed {seed}):",
+        trial.display()
+    );
+    for p in written {
+        println!("  {}", p.display());
+    }
+    Ok(())
+}
+
+fn bench_estimate() -> Result<()> {
+    let b = rheograsp::estimate::bench::run_bench(true, 3)?;
+    println!("parameter estimation (synthetic clay red-08 experiment, 4x4):");
+    println!(
+        "  gamma estimation: {:.1} ms for the starts 0.15, 0.25, 0.35 ({:?} iterations)",
+        b.gamma_seconds * 1e3,
+        b.gamma_iterations
+    );
+    println!(
+        "  calculation-based fit: {:.2} ms per start ({:?} iterations)",
+        b.calc_ms_per_start, b.calc_iterations
+    );
+    if let Some(s) = b.sim_seconds_per_start {
+        println!(
+            "  simulation-based fit of four parameters: {:.2} s per start ({} iterations)",
+            s,
+            b.sim_iterations.unwrap_or(0)
+        );
+    }
+    Ok(())
+}
+
 fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Trial { file, out, quiet } => cmd_trial(file, out, quiet),
         Command::Materials => cmd_materials(),
+        Command::Estimate {
+            experiment,
+            out,
+            method,
+            constraint,
+            dual,
+            starts,
+            name,
+            sim_dt,
+        } => cmd_estimate(
+            experiment, out, method, constraint, dual, starts, name, sim_dt,
+        ),
+        Command::Synth {
+            trial,
+            out,
+            noise_force,
+            noise_markers,
+            seed,
+            markers,
+            force_interval,
+            t_recover,
+            name,
+        } => cmd_synth(
+            trial,
+            out,
+            noise_force,
+            noise_markers,
+            seed,
+            markers,
+            force_interval,
+            t_recover,
+            name,
+        ),
         Command::Bench {
             trial,
             meshes,
             repeat,
             integrator,
-        } => cmd_bench(trial, meshes, repeat, integrator),
+            no_estimate,
+        } => {
+            cmd_bench(trial, meshes, repeat, integrator)?;
+            if !no_estimate {
+                bench_estimate()?;
+            }
+            Ok(())
+        }
     }
 }
 

@@ -268,3 +268,74 @@ fn materials_lists_every_table() {
         assert!(s.contains(n), "{n}");
     }
 }
+
+#[test]
+fn synth_then_estimate_recovers_the_preset() {
+    let d = tempfile::tempdir().unwrap();
+    let f = d.path().join("trial.toml");
+    std::fs::write(&f, GOOD.replace("t_recover = 1.0", "t_recover = 30.0")).unwrap();
+    let exp = d.path().join("exp");
+    let out = bin()
+        .args([
+            "synth",
+            f.to_str().unwrap(),
+            "--out",
+            exp.to_str().unwrap(),
+            "--seed",
+            "7",
+            "--markers",
+            "4x4",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let est = d.path().join("est");
+    let out = bin()
+        .args([
+            "estimate",
+            exp.to_str().unwrap(),
+            "--out",
+            est.to_str().unwrap(),
+            "--name",
+            "mine",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(est.join("report.json")).unwrap()).unwrap();
+    let truth = rheograsp::material::MaterialPresets::shipped()
+        .get("sweets-2-free")
+        .unwrap()
+        .params;
+    let g = report["estimate"]["gamma"].as_f64().unwrap();
+    assert!((g - truth.gamma).abs() < 0.005, "gamma {g}");
+    // the written preset runs as a trial material
+    let t = GOOD.replace("preset = \"sweets-2-free\"", "file = \"est/mine.toml\"");
+    let (code, _, err) = run_trial(d.path(), &t);
+    assert_eq!(code, 0, "{err}");
+    // a broken experiment: a missing column is named with its file
+    std::fs::write(exp.join("force.csv"), "t,f\n0,0\n").unwrap();
+    let out = bin()
+        .args([
+            "estimate",
+            exp.to_str().unwrap(),
+            "--out",
+            est.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && err.contains("force.csv") && !err.contains("panicked"),
+        "{err}"
+    );
+}
