@@ -1,3 +1,4 @@
+#![allow(clippy::needless_range_loop)]
 //! Parameter estimation (thesis 5.2, 6.3) on synthetic experiments from
 //! known parameters.
 
