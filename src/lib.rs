@@ -7,10 +7,12 @@
 //! nothing of any middleware; a simulation step is an explicit function of
 //! state, parameters and inputs.
 
+pub mod contact;
 pub mod fem;
 pub mod linalg;
 pub mod material;
 pub mod mesh;
 pub mod output;
 pub mod rheology;
+pub mod scene;
 pub mod trial;

@@ -1,0 +1,22 @@
+//! Contact with rigid instruments, layered objects and narrow-area contact
+//! with remeshing (thesis chapter 4), 2D.
+//!
+//! * [`instrument`]: rigid convex instruments (parry shapes) on scripted
+//!   paths; the signed-area contact test (Eq. 4.3) and boundary projection.
+//! * [`geometry`]: Eq. 4.3, boundary extraction, point location.
+//! * [`layers`]: layered objects, separate meshes + interface constraint
+//!   (Eqs. 4.1, 4.2) or one mesh with per-element materials.
+//! * [`remesh`]: remeshing with contact points inserted and state transfer
+//!   (4.2.2).
+//!
+//! The time loop using them is [`crate::scene`]. 3D contact is not
+//! implemented.
+
+pub mod geometry;
+pub mod instrument;
+pub mod layers;
+pub mod remesh;
+
+pub use instrument::{Instrument, InstrumentError, Path, PathSpec, Pose, ShapeKind, ShapeSpec, Waypoint};
+pub use layers::{layered_rectangle, Layer, LayerError, LayerMode, LayeredObject};
+pub use remesh::{remesh_with_points, RemeshError, RemeshOptions, Remeshed};
