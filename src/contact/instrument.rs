@@ -491,29 +491,98 @@ impl Instrument {
     }
 
     /// Closest boundary point (local) to local point q, and the outward
-    /// unit normal there (local), by parry's point projection.
+    /// unit normal there (local): the nearest point over the polygon edges
+    /// (exact; at a vertex the normal is the normalized sum of the two edge
+    /// normals). [`Instrument::project_local_parry`] gives parry's projection,
+    /// which agrees for points off the boundary but whose GJK iteration
+    /// degenerates for points exactly on it, hence this exact version.
     pub fn project_local(&self, q: &Vector2<f64>) -> (Vector2<f64>, Vector2<f64>) {
-        let (proj, feature) = self
-            .shape
-            .project_local_point_and_get_feature(Vec2::new(q.x, q.y));
-        let pb = Vector2::new(proj.point.x, proj.point.y);
-        let n = self
-            .shape
-            .feature_normal(feature)
-            .map(|n| Vector2::new(n.x, n.y))
-            .unwrap_or_else(|| {
-                let d = q - pb;
-                if d.norm() > 0.0 {
-                    if proj.is_inside {
-                        -d.normalize()
-                    } else {
-                        d.normalize()
-                    }
+        let v = &self.vertices;
+        let n = v.len();
+        let mut best = (f64::INFINITY, Vector2::zeros(), Vector2::zeros());
+        for k in 0..n {
+            let a = v[k];
+            let b = v[(k + 1) % n];
+            let (p, s) = super::geometry::closest_on_segment(q, &a, &b);
+            let d = (p - q).norm();
+            if d < best.0 - 1e-15 * self.radius {
+                let e = b - a;
+                let en = Vector2::new(e.y, -e.x).normalize();
+                let normal = if s <= 0.0 {
+                    let e0 = a - v[(k + n - 1) % n];
+                    (Vector2::new(e0.y, -e0.x).normalize() + en).normalize()
+                } else if s >= 1.0 {
+                    let e2 = v[(k + 2) % n] - b;
+                    (Vector2::new(e2.y, -e2.x).normalize() + en).normalize()
                 } else {
-                    pb.normalize()
+                    en
+                };
+                best = (d, p, normal);
+            }
+        }
+        (best.1, best.2)
+    }
+
+    /// Where the local segment q_prev → q_now (a node's motion relative to
+    /// the instrument over one step) enters the polygon, with the outward
+    /// normal of the entry edge (Cyrus–Beck clipping). None if q_prev is
+    /// already inside or the segment misses the polygon.
+    pub fn entry_point(
+        &self,
+        q_prev: &Vector2<f64>,
+        q_now: &Vector2<f64>,
+    ) -> Option<(Vector2<f64>, Vector2<f64>)> {
+        let v = &self.vertices;
+        let n = v.len();
+        let d = q_now - q_prev;
+        let mut s_in = f64::NEG_INFINITY;
+        let mut s_out = f64::INFINITY;
+        let mut edge = None;
+        let mut outside = false;
+        for k in 0..n {
+            let e = v[(k + 1) % n] - v[k];
+            let nk = Vector2::new(e.y, -e.x).normalize();
+            let f0 = nk.dot(&(q_prev - v[k]));
+            let dd = nk.dot(&d);
+            if f0 > 0.0 {
+                outside = true;
+            }
+            if dd.abs() < 1e-300 {
+                if f0 > 0.0 {
+                    return None;
                 }
-            });
-        (pb, n)
+                continue;
+            }
+            let sk = -f0 / dd;
+            if dd < 0.0 {
+                if sk > s_in {
+                    s_in = sk;
+                    edge = Some(nk);
+                }
+            } else if sk < s_out {
+                s_out = sk;
+            }
+        }
+        if !outside || s_in > s_out || !(0.0..=1.0 + 1e-12).contains(&s_in) {
+            return None;
+        }
+        edge.map(|nk| (q_prev + d * s_in.clamp(0.0, 1.0), nk))
+    }
+
+    /// parry's projection of local point q onto the boundary (solid = false).
+    pub fn project_local_parry(&self, q: &Vector2<f64>) -> Vector2<f64> {
+        let p = self.shape.project_local_point(Vec2::new(q.x, q.y), false);
+        Vector2::new(p.point.x, p.point.y)
+    }
+
+    /// Broad phase (parry): the world AABB of the instrument at time t,
+    /// (min, max).
+    pub fn aabb(&self, t: f64) -> (Vector2<f64>, Vector2<f64>) {
+        use parry2d_f64::shape::Shape;
+        let pose = self.pose(t);
+        let iso = parry2d_f64::math::Pose::new(Vec2::new(pose.p.x, pose.p.y), pose.angle);
+        let bb = self.shape.compute_aabb(&iso);
+        (Vector2::new(bb.mins.x, bb.mins.y), Vector2::new(bb.maxs.x, bb.maxs.y))
     }
 
     /// Penetration depth (m) of world point x at time t: distance to the

@@ -38,8 +38,7 @@ pub struct SceneSettings {
     /// Largest step (s), > 0. Default min(0.2, τ_min/10) per κ phase.
     #[serde(default)]
     pub dt: Option<f64>,
-    /// First step after each instrument velocity change and the κ switch
-    /// (s), > 0, doubled every two steps up to dt. Default 1e-4.
+    /// First step (s), > 0, doubled every two steps up to dt. Default 1e-4.
     #[serde(default = "default_dt_min")]
     pub dt_min: f64,
     /// Fix both components of the "bottom" node set. Default true.

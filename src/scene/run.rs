@@ -10,9 +10,11 @@
 //!    touched point) is adhesive — the instrument is leaving faster than the
 //!    object recovers — and is released; re-solve;
 //! 3. **onset** (4.2.1.1): every free node whose position at t_{n+1} lies in
-//!    an instrument triangle (all three signed areas of Eq. 4.3 ≥ 0) starts
-//!    contact: it is projected onto the instrument boundary (parry), the
-//!    touched point q (instrument frame) is remembered, and two rows
+//!    an instrument triangle (all three signed areas of Eq. 4.3 ≥ 0; parry
+//!    AABB broad phase) starts contact: the touched point q (instrument
+//!    frame) is where the node's motion relative to the instrument over the
+//!    step entered the instrument (or, if it was already inside, the nearest
+//!    boundary point), and two rows
 //!    u_{P,k}(t) = (p(t) + R(θ(t)) q)_k − X_{P,k} make the node follow it
 //!    (4.2.1.2, the limit ω → ∞ of Eq. 4.4); re-solve. For a `remesh`
 //!    instrument touching for the first time, the instrument vertices inside
@@ -124,6 +126,8 @@ pub struct SceneResult {
     pub final_model: FeModel<2>,
     /// Seconds of wall time of the loop.
     pub wall_time: f64,
+    /// KKT factorizations performed.
+    pub factorizations: usize,
 }
 
 fn contact_rows(cons: &mut ConstraintSet, c: &Contact, inst: &Instrument, x_ref: Vector2<f64>) {
@@ -148,8 +152,6 @@ fn contact_rows(cons: &mut ConstraintSet, c: &Contact, inst: &Instrument, x_ref:
 
 struct Built {
     cons: ConstraintSet,
-    /// Row index of the first row of contact i.
-    first_contact_row: usize,
     g_bottom: Option<usize>,
 }
 
@@ -175,13 +177,12 @@ fn build_constraints(
     for inst in instruments {
         cons.group(&format!("contact:{}", inst.name));
     }
-    let first_contact_row = cons.len();
     for c in contacts {
         contact_rows(&mut cons, c, &instruments[c.instrument], model.mesh.nodes[c.node]);
     }
     Built {
         cons,
-        first_contact_row,
+
         g_bottom,
     }
 }
@@ -197,6 +198,108 @@ fn vertex_normal(v: &[Vector2<f64>], k: usize) -> Vector2<f64> {
     (n1 + n2).normalize()
 }
 
+/// Contact rows by superposition on the base system (fixed bottom, layer
+/// interfaces), so that contact changes need no new factorization.
+///
+/// The implicit step is linear in its inputs: with the base rows
+/// homogeneous (targets 0), the step with extra prescribed dofs d_j is
+/// x = x⁰ + Σ_j λ_j z_j, where x⁰ is the base step from the current state
+/// and z_j the base step from the zero state under a unit force on dof d_j
+/// (u, v, branch stresses and base multipliers all superpose). λ solves the
+/// small dense system Σ_j z_j[d_i] λ_j = b_i(t_{n+1}) − u⁰[d_i] (the
+/// Schur complement A K⁻¹ Aᵀ of the contact rows) and λ_j is the contact
+/// force on dof d_j (N). This is exactly the KKT solution with the contact
+/// rows added. Unit responses are cached per (h, κ, base pattern).
+struct Stepper {
+    solver: ImplicitSolver,
+    key: Option<(u64, Kappa, u64)>,
+    resp: std::collections::HashMap<usize, (State, Vec<f64>)>,
+}
+
+impl Stepper {
+    fn new() -> Self {
+        Self {
+            solver: ImplicitSolver::new(),
+            key: None,
+            resp: Default::default(),
+        }
+    }
+
+    fn reset(&mut self) {
+        self.key = None;
+        self.resp.clear();
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn contact_step(
+        &mut self,
+        model: &FeModel<2>,
+        base: &ConstraintSet,
+        state: &State,
+        x0: &State,
+        m0: &[f64],
+        targets: &[(usize, f64)],
+        h: f64,
+    ) -> Result<(State, Vec<f64>, Vec<f64>), LinalgError> {
+        let key = (h.to_bits(), state.kappa, base.pattern_id());
+        if self.key != Some(key) {
+            self.resp.clear();
+            self.key = Some(key);
+        }
+        let n = model.n_dofs();
+        for &(d, _) in targets {
+            if !self.resp.contains_key(&d) {
+                let mut zero = State::rest(n, model.n_elements(), FeModel::<2>::NV);
+                zero.t = state.t;
+                zero.kappa = state.kappa;
+                let mut f = vec![0.0; n];
+                f[d] = 1.0;
+                let (z, rep) = self.solver.step(model, base, &zero, h, &f)?;
+                self.resp.insert(d, (z, rep.multipliers));
+            }
+        }
+        let m = targets.len();
+        let mut next = x0.clone();
+        let mut mult = m0.to_vec();
+        if m == 0 {
+            return Ok((next, mult, Vec::new()));
+        }
+        let mut sm = nalgebra::DMatrix::<f64>::zeros(m, m);
+        let mut rhs = nalgebra::DVector::<f64>::zeros(m);
+        for (j, &(dj, _)) in targets.iter().enumerate() {
+            let z = &self.resp[&dj].0;
+            for (i, &(di, _)) in targets.iter().enumerate() {
+                sm[(i, j)] = z.u[di];
+            }
+        }
+        for (i, &(di, b)) in targets.iter().enumerate() {
+            rhs[i] = b - x0.u[di];
+        }
+        let lam = match sm.clone().cholesky() {
+            Some(c) => c.solve(&rhs),
+            None => sm
+                .lu()
+                .solve(&rhs)
+                .ok_or(LinalgError::Factorization("singular contact Schur complement (a node constrained twice?)".into()))?,
+        };
+        for (j, &(dj, _)) in targets.iter().enumerate() {
+            let (z, zm) = &self.resp[&dj];
+            let l = lam[j];
+            for k in 0..n {
+                next.u[k] += l * z.u[k];
+                next.v[k] += l * z.v[k];
+            }
+            for (a, b) in next.branch.iter_mut().zip(&z.branch) {
+                *a += l * b;
+            }
+            for (a, b) in mult.iter_mut().zip(zm) {
+                *a += l * b;
+            }
+        }
+        Ok((next, mult, lam.iter().copied().collect()))
+    }
+}
+
 /// Runs a scene. `progress(fraction)` is called now and then.
 pub fn run_scene(setup: &SceneSetup, mut progress: impl FnMut(f64)) -> Result<SceneResult, RunError> {
     let start = Instant::now();
@@ -209,8 +312,8 @@ pub fn run_scene(setup: &SceneSetup, mut progress: impl FnMut(f64)) -> Result<Sc
     let mut state = State::rest(model.n_dofs(), model.n_elements(), FeModel::<2>::NV);
     let mut f_ext = model.gravity_load();
     let mut contacts: Vec<Contact> = Vec::new();
-    let mut built = build_constraints(&model, s.fix_bottom, &pairs, &contacts, instruments);
-    let mut solver = ImplicitSolver::new();
+    let mut built = build_constraints(&model, s.fix_bottom, &pairs, &[], instruments);
+    let mut stepper = Stepper::new();
 
     // events: waypoint times, extra instants, end
     let mut events: Vec<f64> = instruments
@@ -290,31 +393,54 @@ pub fn run_scene(setup: &SceneSetup, mut progress: impl FnMut(f64)) -> Result<Sc
 
     while state.t < t_end - 1e-12 {
         let next_event = events[ev_idx];
-        let mut h = h_cur.min(h_max).min(next_event - state.t);
-        if next_event - state.t - h < 1e-9 * h_max {
-            h = next_event - state.t;
-        }
+        let h_try = h_cur.min(h_max);
+        let remaining = next_event - state.t;
+        // land on events; keep h bit-identical when the event is one step
+        // away up to rounding (the factorization cache is keyed by h)
+        let h = if (remaining - h_try).abs() <= 1e-9 * h_try {
+            h_try
+        } else if remaining < h_try || remaining - h_try < 1e-9 * h_max {
+            remaining
+        } else {
+            h_try
+        };
         let t1 = state.t + h;
         let mut released_now: Vec<usize> = Vec::new();
         let mut iter = 0usize;
-        let (mut next, report) = loop {
+        let fixed: std::collections::HashSet<usize> = if s.fix_bottom {
+            model.mesh.node_set("bottom").iter().copied().collect()
+        } else {
+            Default::default()
+        };
+        let (mut x0, mut rep0) = stepper
+            .solver
+            .step(&model, &built.cons, &state, h, &f_ext)
+            .map_err(|source| RunError::Solve { t: state.t, source })?;
+        solves += 1;
+        let (mut next, base_mult, lambda) = loop {
             iter += 1;
-            let (next, report) = solver
-                .step(&model, &built.cons, &state, h, &f_ext)
+            let targets: Vec<(usize, f64)> = contacts
+                .iter()
+                .flat_map(|c| {
+                    let x = instruments[c.instrument].point_motion(&c.q, t1)[0];
+                    let xr = model.mesh.nodes[c.node];
+                    [(c.node * 2, x.x - xr.x), (c.node * 2 + 1, x.y - xr.y)]
+                })
+                .collect();
+            let (next, base_mult, lambda) = stepper
+                .contact_step(&model, &built.cons, &state, &x0, &rep0.multipliers, &targets, h)
                 .map_err(|source| RunError::Solve { t: state.t, source })?;
-            solves += 1;
             if !next.u.iter().all(|x| x.is_finite()) {
                 return Err(RunError::Diverged(t1));
             }
             if iter >= s.max_iterations {
-                break (next, report);
+                break (next, base_mult, lambda);
             }
             // 2. losses
             let mut keep = Vec::with_capacity(contacts.len());
             let mut changed = false;
             for (ci, c) in contacts.iter().enumerate() {
-                let r = built.first_contact_row + 2 * ci;
-                let f = Vector2::new(report.multipliers[r], report.multipliers[r + 1]);
+                let f = Vector2::new(lambda[2 * ci], lambda[2 * ci + 1]);
                 let n = instruments[c.instrument].pose(t1).rotation() * c.n;
                 if f.dot(&n) < -s.release_force {
                     changed = true;
@@ -326,7 +452,6 @@ pub fn run_scene(setup: &SceneSetup, mut progress: impl FnMut(f64)) -> Result<Sc
             }
             if changed {
                 contacts = keep;
-                built = build_constraints(&model, s.fix_bottom, &pairs, &contacts, instruments);
                 continue;
             }
             // 3. onsets
@@ -339,8 +464,12 @@ pub fn run_scene(setup: &SceneSetup, mut progress: impl FnMut(f64)) -> Result<Sc
             let mut remesh_for: Option<usize> = None;
             for (ii, inst) in instruments.iter().enumerate() {
                 let pose = inst.pose(t1);
+                let (bl, bh) = inst.aabb(t1);
                 for (node, x) in pos.iter().enumerate() {
-                    if in_contact[node] || released_now.contains(&node) {
+                    if in_contact[node] || released_now.contains(&node) || fixed.contains(&node) {
+                        continue;
+                    }
+                    if x.x < bl.x || x.y < bl.y || x.x > bh.x || x.y > bh.y {
                         continue;
                     }
                     let q = pose.inverse_apply(x);
@@ -352,7 +481,14 @@ pub fn run_scene(setup: &SceneSetup, mut progress: impl FnMut(f64)) -> Result<Sc
                         remesh_for = Some(ii);
                         break;
                     }
-                    let (qb, n) = inst.project_local(&q);
+                    // touched point: where the node's motion relative to
+                    // the instrument entered it; else the nearest boundary point
+                    let xp = model.mesh.nodes[node]
+                        + Vector2::new(state.u[node * 2], state.u[node * 2 + 1]);
+                    let q_prev = inst.pose(state.t).inverse_apply(&xp);
+                    let (qb, n) = inst
+                        .entry_point(&q_prev, &q)
+                        .unwrap_or_else(|| inst.project_local(&q));
                     in_contact[node] = true;
                     new_contacts.push(Contact {
                         node,
@@ -429,7 +565,15 @@ pub fn run_scene(setup: &SceneSetup, mut progress: impl FnMut(f64)) -> Result<Sc
                     }
                     released_now.clear();
                 }
-                built = build_constraints(&model, s.fix_bottom, &pairs, &contacts, instruments);
+                built = build_constraints(&model, s.fix_bottom, &pairs, &[], instruments);
+                stepper.reset();
+                let (a, b) = stepper
+                    .solver
+                    .step(&model, &built.cons, &state, h, &f_ext)
+                    .map_err(|source| RunError::Solve { t: state.t, source })?;
+                x0 = a;
+                rep0 = b;
+                solves += 1;
                 continue;
             }
             if !new_contacts.is_empty() {
@@ -440,10 +584,9 @@ pub fn run_scene(setup: &SceneSetup, mut progress: impl FnMut(f64)) -> Result<Sc
                     }
                 }
                 contacts.extend(new_contacts);
-                built = build_constraints(&model, s.fix_bottom, &pairs, &contacts, instruments);
                 continue;
             }
-            break (next, report);
+            break (next, base_mult, lambda);
         };
         steps += 1;
         let at_event = (t1 - next_event).abs() < 1e-9 * h.max(1e-12) || t1 >= next_event;
@@ -453,8 +596,7 @@ pub fn run_scene(setup: &SceneSetup, mut progress: impl FnMut(f64)) -> Result<Sc
         let mut fi = vec![[0.0; 3]; ni];
         let mut counts = vec![0usize; ni];
         for (ci, c) in contacts.iter().enumerate() {
-            let r = built.first_contact_row + 2 * ci;
-            let f = Vector2::new(report.multipliers[r], report.multipliers[r + 1]);
+            let f = Vector2::new(lambda[2 * ci], lambda[2 * ci + 1]);
             let inst = &instruments[c.instrument];
             let pose = inst.pose(next.t);
             let arm = pose.rotation() * c.q;
@@ -465,7 +607,7 @@ pub fn run_scene(setup: &SceneSetup, mut progress: impl FnMut(f64)) -> Result<Sc
         }
         let fb = built
             .g_bottom
-            .map(|g| built.cons.group_forces(2, &report.multipliers)[g][1])
+            .map(|g| built.cons.group_forces(2, &base_mult)[g][1])
             .unwrap_or(0.0);
         // losses per instrument: the step at which its count drops to 0
         for ii in 0..ni {
@@ -479,8 +621,11 @@ pub fn run_scene(setup: &SceneSetup, mut progress: impl FnMut(f64)) -> Result<Sc
         // penetration and interface gap
         let pos = model.positions(&next.u);
         for inst in instruments {
+            let (bl, bh) = inst.aabb(next.t);
             for x in &pos {
-                max_pen = max_pen.max(inst.depth(x, next.t));
+                if x.x >= bl.x && x.y >= bl.y && x.x <= bh.x && x.y <= bh.y {
+                    max_pen = max_pen.max(inst.depth(x, next.t));
+                }
             }
         }
         for &(a, b) in &pairs {
@@ -514,7 +659,6 @@ pub fn run_scene(setup: &SceneSetup, mut progress: impl FnMut(f64)) -> Result<Sc
                 next.kappa = Kappa::Unloading;
                 kappa_switch = Some(next.t);
                 kappa_switches += 1;
-                h_cur = s.dt_min;
                 h_max = max_step(Kappa::Unloading);
             }
         }
@@ -558,9 +702,6 @@ pub fn run_scene(setup: &SceneSetup, mut progress: impl FnMut(f64)) -> Result<Sc
         if at_event {
             let te = events[ev_idx];
             ev_idx = (ev_idx + 1).min(events.len() - 1);
-            if instruments.iter().any(|i| !i.path.is_static() && i.path.kinks().iter().any(|&k| (k - te).abs() < 1e-12)) {
-                h_cur = s.dt_min;
-            }
             if setup.extra_instants.iter().any(|&x| (x - te).abs() < 1e-12) {
                 snapshots.push(snapshot(&format!("t={te}"), te, &model, &state.u));
             }
@@ -600,5 +741,6 @@ pub fn run_scene(setup: &SceneSetup, mut progress: impl FnMut(f64)) -> Result<Sc
         final_state: state,
         final_model: model,
         wall_time: start.elapsed().as_secs_f64(),
+        factorizations: stepper.solver.factorizations,
     })
 }
