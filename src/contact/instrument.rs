@@ -570,6 +570,8 @@ impl Instrument {
     }
 
     /// parry's projection of local point q onto the boundary (solid = false).
+    /// For points inside, parry 0.31 does not return the nearest boundary
+    /// point (seen in tests), so [`Instrument::project_local`] is used.
     pub fn project_local_parry(&self, q: &Vector2<f64>) -> Vector2<f64> {
         let p = self.shape.project_local_point(Vec2::new(q.x, q.y), false);
         Vector2::new(p.point.x, p.point.y)
