@@ -1,10 +1,13 @@
 //! Instruments, contact onset / constraints / loss and κ switching (thesis 4.2).
+#![allow(clippy::result_large_err)]
 
 use nalgebra::Vector2;
 use rheograsp::contact::geometry::{point_in_triangle, signed_area};
 use rheograsp::contact::*;
 use rheograsp::scene::*;
-use rheograsp::trial::protocol::{run_protocol, IntegratorKind, IntegratorSettings, ProtocolSpec, PushMode};
+use rheograsp::trial::protocol::{
+    run_protocol, IntegratorKind, IntegratorSettings, ProtocolSpec, PushMode,
+};
 use std::path::Path as FsPath;
 
 fn scene(text: &str) -> Result<SceneSetup, SceneError> {
@@ -44,8 +47,18 @@ fn paths_interpolate_and_velocity_segments_agree() {
     let p = Path::new(
         "p",
         vec![
-            Waypoint { t: 1.0, x: 0.0, y: 1.0, angle: 0.0 },
-            Waypoint { t: 3.0, x: 2.0, y: 0.0, angle: 1.0 },
+            Waypoint {
+                t: 1.0,
+                x: 0.0,
+                y: 1.0,
+                angle: 0.0,
+            },
+            Waypoint {
+                t: 3.0,
+                x: 2.0,
+                y: 0.0,
+                angle: 1.0,
+            },
         ],
     )
     .unwrap();
@@ -78,8 +91,17 @@ fn paths_interpolate_and_velocity_segments_agree() {
 fn projection_agrees_with_parry_off_the_boundary() {
     let shapes = [
         box_spec(0.1, 0.04),
-        ShapeSpec { shape: ShapeKind::Ball, radius: Some(0.03), ..box_spec(1.0, 1.0) },
-        ShapeSpec { shape: ShapeKind::Capsule, radius: Some(0.02), length: Some(0.05), ..box_spec(1.0, 1.0) },
+        ShapeSpec {
+            shape: ShapeKind::Ball,
+            radius: Some(0.03),
+            ..box_spec(1.0, 1.0)
+        },
+        ShapeSpec {
+            shape: ShapeKind::Capsule,
+            radius: Some(0.02),
+            length: Some(0.05),
+            ..box_spec(1.0, 1.0)
+        },
     ];
     for s in shapes {
         let i = Instrument::new("s", s, Path::fixed(0.0, 0.0, 0.0), None, false).unwrap();
@@ -97,7 +119,11 @@ fn projection_agrees_with_parry_off_the_boundary() {
                 let v = &i.vertices;
                 let dmin = (0..v.len())
                     .map(|k| {
-                        let (c, _) = rheograsp::contact::geometry::closest_on_segment(&q, &v[k], &v[(k + 1) % v.len()]);
+                        let (c, _) = rheograsp::contact::geometry::closest_on_segment(
+                            &q,
+                            &v[k],
+                            &v[(k + 1) % v.len()],
+                        );
                         (c - q).norm()
                     })
                     .fold(f64::INFINITY, f64::min);
@@ -105,7 +131,10 @@ fn projection_agrees_with_parry_off_the_boundary() {
                 continue;
             }
             // same distance (the closest point may tie between two edges)
-            assert!(((p - q).norm() - (pp - q).norm()).abs() < 1e-9, "{q:?}: {p:?} vs parry {pp:?}");
+            assert!(
+                ((p - q).norm() - (pp - q).norm()).abs() < 1e-9,
+                "{q:?}: {p:?} vs parry {pp:?}"
+            );
             assert!((n.norm() - 1.0).abs() < 1e-12);
             // inside test (Eq. 4.3 on the fan) agrees with the side of the boundary
             let outward = (q - p).dot(&n);
@@ -121,12 +150,25 @@ fn bad_instrument_input_is_rejected() {
     let e = Path::new(
         "tool",
         vec![
-            Waypoint { t: 0.0, x: 0.0, y: 0.0, angle: 0.0 },
-            Waypoint { t: 0.0, x: 1.0, y: 0.0, angle: 0.0 },
+            Waypoint {
+                t: 0.0,
+                x: 0.0,
+                y: 0.0,
+                angle: 0.0,
+            },
+            Waypoint {
+                t: 0.0,
+                x: 1.0,
+                y: 0.0,
+                angle: 0.0,
+            },
         ],
     )
     .unwrap_err();
-    assert!(e.to_string().contains("strictly increasing") && e.to_string().contains("tool"), "{e}");
+    assert!(
+        e.to_string().contains("strictly increasing") && e.to_string().contains("tool"),
+        "{e}"
+    );
     let bowtie = ShapeSpec {
         shape: ShapeKind::Polygon,
         points: Some(vec![[0.0, 0.0], [1.0, 1.0], [1.0, 0.0], [0.0, 1.0]]),
@@ -136,7 +178,13 @@ fn bad_instrument_input_is_rejected() {
     assert!(e.to_string().contains("self-intersecting"), "{e}");
     let concave = ShapeSpec {
         shape: ShapeKind::Polygon,
-        points: Some(vec![[0.0, 0.0], [2.0, 0.0], [1.0, 0.5], [2.0, 2.0], [0.0, 2.0]]),
+        points: Some(vec![
+            [0.0, 0.0],
+            [2.0, 0.0],
+            [1.0, 0.5],
+            [2.0, 2.0],
+            [0.0, 2.0],
+        ]),
         ..box_spec(1.0, 1.0)
     };
     let e = Instrument::new("cc", concave, Path::fixed(0.0, 0.0, 0.0), None, false).unwrap_err();
@@ -147,13 +195,20 @@ fn bad_instrument_input_is_rejected() {
         "[[0.0, 0.0, 0.026], [4.0, 0.0, 0.022], [3.0, 0.0, 0.022]]",
     );
     let e = scene(&text).unwrap_err();
-    assert!(e.to_string().contains("test.toml") && e.to_string().contains("pusher"), "{e}");
+    assert!(
+        e.to_string().contains("test.toml") && e.to_string().contains("pusher"),
+        "{e}"
+    );
     // self-intersecting object outline
-    let text = SMALL.replace(
-        "[outline]\nkind = \"semicircle\"\nradius = 0.02\nsegments = 16",
-        "",
-    )
-    .replace("max_area = 4e-5", "max_area = 4e-5\noutline = [[0.0, 0.0], [0.02, 0.02], [0.02, 0.0], [0.0, 0.02]]");
+    let text = SMALL
+        .replace(
+            "[outline]\nkind = \"semicircle\"\nradius = 0.02\nsegments = 16",
+            "",
+        )
+        .replace(
+            "max_area = 4e-5",
+            "max_area = 4e-5\noutline = [[0.0, 0.0], [0.02, 0.02], [0.02, 0.0], [0.0, 0.02]]",
+        );
     let e = scene(&text).unwrap_err();
     assert!(e.to_string().contains("self-intersecting"), "{e}");
 }
@@ -194,13 +249,20 @@ fn onset_no_penetration_release_and_single_kappa_switch() {
     let r = run_scene(&s, |_| {}).unwrap();
     // the instrument bottom reaches the top vertex (0, R) at t* = 1 mm / 1 mm/s
     let onset = r.onset[0].expect("contact");
-    assert!(onset >= 1.0 - 1e-9 && onset <= 1.0 + 0.05 + 1e-9, "onset {onset}");
-    assert!(r.max_penetration < 1e-9, "penetration {}", r.max_penetration);
+    assert!(
+        (1.0 - 1e-9..=1.0 + 0.05 + 1e-9).contains(&onset),
+        "onset {onset}"
+    );
+    assert!(
+        r.max_penetration < 1e-9,
+        "penetration {}",
+        r.max_penetration
+    );
     // in contact while holding, released while retracting
     let held = r.t.iter().position(|&t| (t - 5.0).abs() < 1e-9).unwrap();
     assert!(r.contact_counts[held][0] >= 3);
     let loss = r.loss[0].expect("contact lost");
-    assert!(loss > 6.0 && loss <= 7.0 + 1e-9, "loss {loss}");
+    assert!(loss > 6.0 && loss < 7.0 + 1e-9, "loss {loss}");
     assert_eq!(*r.contact_counts.last().unwrap(), vec![0]);
     // kappa switches exactly once, when the last contact is lost
     assert_eq!(r.kappa_switches, 1);
@@ -211,7 +273,10 @@ fn onset_no_penetration_release_and_single_kappa_switch() {
     let fy = r.instrument_forces[held][0][1].abs();
     // bottom reaction balances the instrument force when at rest (hold end)
     let fb = r.bottom_force[held];
-    assert!((fb - fy).abs() < 0.02 * fy, "bottom {fb} vs instrument {fy}");
+    assert!(
+        (fb - fy).abs() < 0.02 * fy,
+        "bottom {fb} vs instrument {fy}"
+    );
 }
 
 #[test]
@@ -276,7 +341,12 @@ sample_interval = 0.1
         t_hold: 5.0,
         t_recover: 0.0,
     };
-    let integ = IntegratorSettings { name: IntegratorKind::Implicit, dt: Some(0.1), dt_min: 0.1, omega: 2000.0 };
+    let integ = IntegratorSettings {
+        name: IntegratorKind::Implicit,
+        dt: Some(0.1),
+        dt_min: 0.1,
+        omega: 2000.0,
+    };
     let p = run_protocol(&s.model, &spec, &integ, 0.1, &[], |_| {}).unwrap();
     let peak = p.peak_bottom_force;
     assert!(peak > 0.0);
@@ -290,7 +360,10 @@ sample_interval = 0.1
         // the instrument force equals the protocol's pusher force
         worst = worst.max((-r.instrument_forces[k][0][1] - p.pusher_force[j]).abs());
     }
-    assert!(worst < 0.01 * peak, "worst difference {worst} N of peak {peak} N");
+    assert!(
+        worst < 0.01 * peak,
+        "worst difference {worst} N of peak {peak} N"
+    );
 }
 
 #[test]
@@ -315,8 +388,17 @@ fn outputs_have_the_documented_keys() {
     assert_eq!(lines.len(), run.result.t.len() + 1);
     // t = 2 s: y = 0.026 - 0.001 * 2
     let row: Vec<f64> = lines[41].split(',').map(|v| v.parse().unwrap()).collect();
-    assert!((row[0] - 2.0).abs() < 1e-9 && (row[2] - 0.024).abs() < 1e-12, "{row:?}");
-    for f in ["forces.csv", "shapes.json", "mesh.json", "forces.svg", "shapes.svg"] {
+    assert!(
+        (row[0] - 2.0).abs() < 1e-9 && (row[2] - 0.024).abs() < 1e-12,
+        "{row:?}"
+    );
+    for f in [
+        "forces.csv",
+        "shapes.json",
+        "mesh.json",
+        "forces.svg",
+        "shapes.svg",
+    ] {
         assert!(dir.path().join(f).exists(), "{f}");
     }
 }

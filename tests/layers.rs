@@ -60,7 +60,11 @@ fn run(text: &str) -> (SceneSetup, SceneResult) {
 
 fn max_rel(a: &[f64], b: &[f64]) -> f64 {
     let peak = a.iter().fold(0.0f64, |m, x| m.max(x.abs()));
-    a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max) / peak
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max)
+        / peak
 }
 
 /// positions of snapshot `label`, keyed by reference position
@@ -82,7 +86,11 @@ fn shape_by_ref(s: &SceneSetup, r: &SceneResult, label: &str) -> Vec<([f64; 2], 
 #[test]
 fn separate_and_conforming_layers_agree() {
     let (ss, rs) = run(&layered_text("separate", "sweets-2-dual", "sweets-1-dual"));
-    let (sc, rc) = run(&layered_text("conforming", "sweets-2-dual", "sweets-1-dual"));
+    let (sc, rc) = run(&layered_text(
+        "conforming",
+        "sweets-2-dual",
+        "sweets-1-dual",
+    ));
     assert!(!ss.interface_pairs.is_empty() && sc.interface_pairs.is_empty());
     assert!(ss.model.mesh.n_nodes() > sc.model.mesh.n_nodes());
     // interface constraint keeps the meshes together
@@ -98,7 +106,10 @@ fn separate_and_conforming_layers_agree() {
     let a = shape_by_ref(&ss, &rs, "t=8");
     let b = shape_by_ref(&sc, &rc, "t=8");
     assert_eq!(a.len(), b.len());
-    let umax = a.iter().map(|(x, p)| ((p[0] - x[0]).powi(2) + (p[1] - x[1]).powi(2)).sqrt()).fold(0.0, f64::max);
+    let umax = a
+        .iter()
+        .map(|(x, p)| ((p[0] - x[0]).powi(2) + (p[1] - x[1]).powi(2)).sqrt())
+        .fold(0.0, f64::max);
     assert!(umax > 1e-3);
     for (p, q) in a.iter().zip(&b) {
         assert_eq!(p.0, q.0);
@@ -142,7 +153,10 @@ fn layered_force_lies_between_uniform_bounds() {
 
 #[test]
 fn overlapping_or_gapped_layers_are_rejected() {
-    let m = MaterialPresets::shipped().get("sweets-1-dual").unwrap().params;
+    let m = MaterialPresets::shipped()
+        .get("sweets-1-dual")
+        .unwrap()
+        .params;
     let layer = |name: &str, y0: f64, h: f64| Layer {
         name: name.into(),
         y0,
@@ -153,14 +167,30 @@ fn overlapping_or_gapped_layers_are_rejected() {
         material_name: "x".into(),
     };
     let e = check_stack(&[layer("a", 0.0, 0.02), layer("b", 0.015, 0.02)]).unwrap_err();
-    assert!(e.to_string().contains("overlaps") && e.to_string().contains("'b'"), "{e}");
+    assert!(
+        e.to_string().contains("overlaps") && e.to_string().contains("'b'"),
+        "{e}"
+    );
     let e = check_stack(&[layer("a", 0.0, 0.02), layer("b", 0.025, 0.02)]).unwrap_err();
     assert!(e.to_string().contains("gap"), "{e}");
-    assert!(layered_rectangle(0.06, 4, &[layer("a", 0.0, 0.02), layer("b", 0.02, 0.02)], DiagonalPattern::Symmetric, LayerMode::Separate).is_ok());
+    assert!(layered_rectangle(
+        0.06,
+        4,
+        &[layer("a", 0.0, 0.02), layer("b", 0.02, 0.02)],
+        DiagonalPattern::Symmetric,
+        LayerMode::Separate
+    )
+    .is_ok());
     // in a scene file, with the file and the layer named
-    let text = layered_text("separate", "sweets-1-dual", "sweets-1-dual")
-        .replacen("name = \"middle\"\nheight = 0.02", "name = \"middle\"\nheight = 0.02\ny0 = 0.01", 1);
+    let text = layered_text("separate", "sweets-1-dual", "sweets-1-dual").replacen(
+        "name = \"middle\"\nheight = 0.02",
+        "name = \"middle\"\nheight = 0.02\ny0 = 0.01",
+        1,
+    );
     let cfg: SceneConfig = toml::from_str(&text).unwrap();
     let e = resolve_scene(cfg, "layers.toml", Path::new(".")).unwrap_err();
-    assert!(e.to_string().contains("layers.toml") && e.to_string().contains("overlaps"), "{e}");
+    assert!(
+        e.to_string().contains("layers.toml") && e.to_string().contains("overlaps"),
+        "{e}"
+    );
 }

@@ -182,12 +182,8 @@ impl<'a> Locator<'a> {
                     }
                     for &e in &self.cells[j as usize * self.nx + i as usize] {
                         let ids = self.mesh.element(e);
-                        let w = barycentric(
-                            p,
-                            &self.pos[ids[0]],
-                            &self.pos[ids[1]],
-                            &self.pos[ids[2]],
-                        );
+                        let w =
+                            barycentric(p, &self.pos[ids[0]], &self.pos[ids[1]], &self.pos[ids[2]]);
                         let m = w[0].min(w[1]).min(w[2]);
                         if m >= -1e-12 {
                             return Some((e, w));

@@ -357,11 +357,7 @@ pub fn shape_polygon(name: &str, s: &ShapeSpec) -> Result<Vec<Vector2<f64>>, Ins
     };
     let n = s.segments;
     if n < 8 {
-        return Err(ferr(
-            name,
-            "segments",
-            format!("must be >= 8, got {n}"),
-        ));
+        return Err(ferr(name, "segments", format!("must be >= 8, got {n}")));
     }
     let pts: Vec<Vector2<f64>> = match s.shape {
         ShapeKind::Box => {
@@ -400,7 +396,11 @@ pub fn shape_polygon(name: &str, s: &ShapeSpec) -> Result<Vec<Vector2<f64>>, Ins
         }
         ShapeKind::Polygon => {
             let p = s.points.as_ref().ok_or_else(|| {
-                ferr(name, "points", "required for shape = \"polygon\" ([[x, y], ...] m)".into())
+                ferr(
+                    name,
+                    "points",
+                    "required for shape = \"polygon\" ([[x, y], ...] m)".into(),
+                )
             })?;
             let outline = crate::mesh::polygon::Outline::from_points(p)
                 .map_err(|e| ferr(name, "points", e.to_string()))?;
@@ -474,9 +474,8 @@ impl Instrument {
     /// signed areas of P q_0 q_k, P q_k q_{k+1}, P q_{k+1} q_0 are all ≥ −tol.
     pub fn contains_local(&self, q: &Vector2<f64>, tol_area: f64) -> bool {
         let v = &self.vertices;
-        (1..v.len() - 1).any(|k| {
-            super::geometry::point_in_triangle(q, &v[0], &v[k], &v[k + 1], tol_area)
-        })
+        (1..v.len() - 1)
+            .any(|k| super::geometry::point_in_triangle(q, &v[0], &v[k], &v[k + 1], tol_area))
     }
 
     /// Signed-area test of world point x at time t, with a bounding-circle
@@ -584,7 +583,10 @@ impl Instrument {
         let pose = self.pose(t);
         let iso = parry2d_f64::math::Pose::new(Vec2::new(pose.p.x, pose.p.y), pose.angle);
         let bb = self.shape.compute_aabb(&iso);
-        (Vector2::new(bb.mins.x, bb.mins.y), Vector2::new(bb.maxs.x, bb.maxs.y))
+        (
+            Vector2::new(bb.mins.x, bb.mins.y),
+            Vector2::new(bb.maxs.x, bb.maxs.y),
+        )
     }
 
     /// Penetration depth (m) of world point x at time t: distance to the

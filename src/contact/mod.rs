@@ -17,6 +17,8 @@ pub mod instrument;
 pub mod layers;
 pub mod remesh;
 
-pub use instrument::{Instrument, InstrumentError, Path, PathSpec, Pose, ShapeKind, ShapeSpec, Waypoint};
+pub use instrument::{
+    Instrument, InstrumentError, Path, PathSpec, Pose, ShapeKind, ShapeSpec, Waypoint,
+};
 pub use layers::{layered_rectangle, Layer, LayerError, LayerMode, LayeredObject};
-pub use remesh::{remesh_with_points, RemeshError, RemeshOptions, Remeshed};
+pub use remesh::{remesh_with_points, RemeshError, RemeshMode, RemeshOptions, Remeshed};

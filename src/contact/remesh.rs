@@ -1,6 +1,15 @@
 //! Narrow-area contact remeshing (thesis 4.2.2.1) and state transfer.
 //!
-//! The object is remeshed in its reference configuration: the outer boundary
+//! Two modes ([`RemeshMode`]):
+//!
+//! * **Local** (default): each new boundary point p on boundary edge (a, b)
+//!   of triangle (a, b, c) splits it into (a, p, c) and (p, b, c), with
+//!   u_p = (1 − s) u_a + s u_b (same for v) and both halves inheriting the
+//!   branch stresses. The displacement field and the stresses are unchanged
+//!   as functions, so the state — forces and shape — is conserved exactly.
+//! * **Global**: the whole object is meshed again (our MESH2D), below.
+//!
+//! In Global mode the object is remeshed in its reference configuration: the outer boundary
 //! loop of the current mesh (all its boundary nodes, so every boundary node
 //! survives) with the requested points inserted on their nearest boundary
 //! edges, meshed again by constrained Delaunay refinement
@@ -21,9 +30,23 @@ use crate::mesh::polygon::{mesh_polygon, Outline, PolygonMeshOptions};
 use crate::mesh::MeshError;
 use nalgebra::Vector2;
 
+/// Remeshing mode.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum RemeshMode {
+    /// Split the boundary triangles at the new points (default; exact
+    /// state conservation).
+    #[default]
+    Local,
+    /// Mesh the whole outline again and interpolate the state.
+    Global,
+}
+
 /// Options of the remesher.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RemeshOptions {
+    /// "local" (default) or "global".
+    pub mode: RemeshMode,
     /// Largest triangle area (m²), > 0; None = the old mesh's mean element
     /// area. Default None.
     pub max_area: Option<f64>,
@@ -37,6 +60,7 @@ pub struct RemeshOptions {
 impl Default for RemeshOptions {
     fn default() -> Self {
         Self {
+            mode: RemeshMode::Local,
             max_area: None,
             min_angle_deg: 25.0,
             snap: 0.05,
@@ -48,7 +72,9 @@ impl RemeshOptions {
     pub fn validate(&self) -> Result<(), RemeshError> {
         if let Some(a) = self.max_area {
             if !(a > 0.0 && a.is_finite()) {
-                return Err(RemeshError::Option(format!("max_area must be > 0 m^2, got {a}")));
+                return Err(RemeshError::Option(format!(
+                    "max_area must be > 0 m^2, got {a}"
+                )));
             }
         }
         if !(self.min_angle_deg > 0.0 && self.min_angle_deg <= 33.0) {
@@ -58,7 +84,10 @@ impl RemeshOptions {
             )));
         }
         if !(self.snap > 0.0 && self.snap < 0.5) {
-            return Err(RemeshError::Option(format!("snap must be in (0, 0.5), got {}", self.snap)));
+            return Err(RemeshError::Option(format!(
+                "snap must be in (0, 0.5), got {}",
+                self.snap
+            )));
         }
         Ok(())
     }
@@ -99,6 +128,9 @@ pub fn remesh_with_points(
     opts: &RemeshOptions,
 ) -> Result<Remeshed, RemeshError> {
     opts.validate()?;
+    if opts.mode == RemeshMode::Local {
+        return split_boundary(model, state, points, opts);
+    }
     let mesh = &model.mesh;
     let loops = boundary_loops(mesh).map_err(RemeshError::Boundary)?;
     let signed = |l: &Vec<usize>| -> f64 {
@@ -255,6 +287,93 @@ pub fn remesh_with_points(
         model: model2,
         state: state2,
         old_to_new,
+        inserted,
+    })
+}
+
+/// Local mode: boundary edge splits (module docs).
+fn split_boundary(
+    model: &FeModel<2>,
+    state: &State,
+    points: &[Vector2<f64>],
+    opts: &RemeshOptions,
+) -> Result<Remeshed, RemeshError> {
+    let mut mesh = model.mesh.clone();
+    let mut st = state.clone();
+    let nv = FeModel::<2>::NV;
+    let mut inserted = Vec::with_capacity(points.len());
+    for p in points {
+        let edges = super::geometry::boundary_edges(&mesh);
+        let mut best = (f64::INFINITY, 0usize, 0.0);
+        for (k, &(a, b)) in edges.iter().enumerate() {
+            let (q, s) = closest_on_segment(p, &mesh.nodes[a], &mesh.nodes[b]);
+            let d = (q - p).norm();
+            if d < best.0 {
+                best = (d, k, s);
+            }
+        }
+        let (_, k, s) = best;
+        let (a, b) = *edges
+            .get(k)
+            .ok_or_else(|| RemeshError::Boundary("no boundary edge".into()))?;
+        if s < opts.snap {
+            inserted.push(a);
+            continue;
+        }
+        if s > 1.0 - opts.snap {
+            inserted.push(b);
+            continue;
+        }
+        let e = (0..mesh.n_elements())
+            .find(|&e| {
+                let ids = mesh.element(e);
+                (0..3).any(|i| ids[i] == a && ids[(i + 1) % 3] == b)
+            })
+            .ok_or_else(|| RemeshError::Boundary(format!("no element on edge {a}-{b}")))?;
+        let ids = mesh.element(e).to_vec();
+        let i = (0..3).find(|&i| ids[i] == a).unwrap_or(0);
+        let c = ids[(i + 2) % 3];
+        let pid = mesh.nodes.len();
+        mesh.nodes
+            .push(mesh.nodes[a] * (1.0 - s) + mesh.nodes[b] * s);
+        for k in 0..2 {
+            let ua = st.u[a * 2 + k] * (1.0 - s) + st.u[b * 2 + k] * s;
+            let va = st.v[a * 2 + k] * (1.0 - s) + st.v[b * 2 + k] * s;
+            st.u.push(0.0);
+            st.v.push(0.0);
+            st.u[pid * 2 + k] = ua;
+            st.v[pid * 2 + k] = va;
+        }
+        mesh.elements[e * 3..e * 3 + 3].copy_from_slice(&[a, pid, c]);
+        mesh.elements.extend_from_slice(&[pid, b, c]);
+        let r = mesh.regions[e];
+        mesh.regions.push(r);
+        let br: Vec<f64> = st.branch[e * 2 * nv..(e + 1) * 2 * nv].to_vec();
+        st.branch.extend_from_slice(&br);
+        let names: Vec<String> = mesh
+            .node_sets
+            .iter()
+            .filter(|(_, ids)| ids.binary_search(&a).is_ok() && ids.binary_search(&b).is_ok())
+            .map(|(n, _)| n.clone())
+            .collect();
+        for n in names {
+            let mut ids = mesh.node_set(&n).to_vec();
+            ids.push(pid);
+            mesh.set_node_set(&n, ids);
+        }
+        inserted.push(pid);
+    }
+    let n_old = model.mesh.n_nodes();
+    let model2 = FeModel::new(
+        mesh,
+        model.materials.clone(),
+        model.densities.clone(),
+        model.options,
+    )?;
+    Ok(Remeshed {
+        model: model2,
+        state: st,
+        old_to_new: (0..n_old).map(Some).collect(),
         inserted,
     })
 }

@@ -2,7 +2,13 @@
 //! tables, or `[[layers]]`), any number of `[[instruments]]`, `[scene]`
 //! settings and the trial's `[output]` table. See README-contact.md.
 
-use crate::contact::instrument::{Instrument, InstrumentError, Path, PathSpec, ShapeKind, ShapeSpec};
+// SceneError carries the file name and the source error by value; it is
+// only built on the (cold) error path.
+#![allow(clippy::result_large_err)]
+
+use crate::contact::instrument::{
+    Instrument, InstrumentError, Path, PathSpec, ShapeKind, ShapeSpec,
+};
 use crate::contact::layers::{layered_rectangle, Layer, LayerError, LayerMode};
 use crate::contact::remesh::RemeshOptions;
 use crate::fem::{FeModel, ModelOptions};
@@ -61,7 +67,11 @@ pub struct SceneSettings {
     /// Layered objects: "separate" (default) or "conforming".
     #[serde(default)]
     pub layering: LayerMode,
-    /// Remeshing: largest triangle area (m²), > 0. Default: 1.5 × the mean
+    /// Remeshing: "local" (split the touched boundary triangles, default,
+    /// conserves the state exactly) or "global" (mesh the outline again).
+    #[serde(default)]
+    pub remesh_mode: crate::contact::remesh::RemeshMode,
+    /// Remeshing (global): largest triangle area (m²), > 0. Default: 1.5 × the mean
     /// element area of the current mesh.
     #[serde(default)]
     pub remesh_max_area: Option<f64>,
@@ -308,6 +318,7 @@ impl Default for SceneSettings {
             release_force: 0.0,
             max_iterations: default_iter(),
             layering: LayerMode::Separate,
+            remesh_mode: Default::default(),
             remesh_max_area: None,
         }
     }
@@ -339,7 +350,10 @@ pub fn resolve_material(
             let set = MaterialPresets::load(&path).map_err(perr)?;
             Some(match name {
                 Some(n) => set.get(n).map_err(perr)?.clone(),
-                None => set.single(&path.display().to_string()).map_err(perr)?.clone(),
+                None => set
+                    .single(&path.display().to_string())
+                    .map_err(perr)?
+                    .clone(),
             })
         }
         (None, Some(n)) => Some(MaterialPresets::shipped().get(n).map_err(perr)?.clone()),
@@ -347,7 +361,10 @@ pub fn resolve_material(
     };
     if let Some(p) = preset {
         if any_inline {
-            return Err(fe("preset", "give either a preset/file or inline values, not both".into()));
+            return Err(fe(
+                "preset",
+                "give either a preset/file or inline values, not both".into(),
+            ));
         }
         return Ok((p.params, p.name));
     }
@@ -415,9 +432,13 @@ pub fn resolve_scene(
         }
     }
     if !(o.gravity >= 0.0 && o.gravity.is_finite()) {
-        return Err(fe("object.gravity", format!("must be >= 0 m/s^2, got {}", o.gravity)));
+        return Err(fe(
+            "object.gravity",
+            format!("must be >= 0 m/s^2, got {}", o.gravity),
+        ));
     }
-    if !(config.output.sample_interval > 0.0) {
+    let si = config.output.sample_interval;
+    if si.is_nan() || si <= 0.0 || si.is_infinite() {
         return Err(fe("output.sample_interval", "must be > 0 s".into()));
     }
     let options = ModelOptions {
@@ -432,12 +453,20 @@ pub fn resolve_scene(
     let material_name;
     let model = if !config.layers.is_empty() {
         if config.material.is_some() {
-            return Err(fe("material", "give either [material] or [[layers]], not both".into()));
+            return Err(fe(
+                "material",
+                "give either [material] or [[layers]], not both".into(),
+            ));
         }
         if o.shape != ObjShape::Rectangle {
-            return Err(fe("object.shape", "layered objects must be rectangles".into()));
+            return Err(fe(
+                "object.shape",
+                "layered objects must be rectangles".into(),
+            ));
         }
-        let w = o.width.ok_or_else(|| fe("object.width", "missing (m)".into()))?;
+        let w = o
+            .width
+            .ok_or_else(|| fe("object.width", "missing (m)".into()))?;
         let total: f64 = config.layers.iter().map(|l| l.height).sum();
         if let Some(h) = o.height {
             if (h - total).abs() > 1e-9 * h {
@@ -453,9 +482,9 @@ pub fn resolve_scene(
         for (i, l) in config.layers.iter().enumerate() {
             let (mat, name) =
                 resolve_material(&l.material, file, &format!("layers[{i}].material"), base)?;
-            let rows = l.rows.unwrap_or_else(|| {
-                ((o.mesh[1] as f64 * l.height / total).round() as usize).max(1)
-            });
+            let rows = l
+                .rows
+                .unwrap_or_else(|| ((o.mesh[1] as f64 * l.height / total).round() as usize).max(1));
             let y0 = l.y0.unwrap_or(y);
             layers.push(Layer {
                 name: l.name.clone(),
@@ -498,9 +527,14 @@ pub fn resolve_scene(
         material_name = name;
         let mesh = match o.shape {
             ObjShape::Rectangle => {
-                let w = o.width.ok_or_else(|| fe("object.width", "missing (m)".into()))?;
-                let h = o.height.ok_or_else(|| fe("object.height", "missing (m)".into()))?;
-                rectangle(w, h, o.mesh[0], o.mesh[1], o.pattern).map_err(|e| mesh_err(e.to_string()))?
+                let w = o
+                    .width
+                    .ok_or_else(|| fe("object.width", "missing (m)".into()))?;
+                let h = o
+                    .height
+                    .ok_or_else(|| fe("object.height", "missing (m)".into()))?;
+                rectangle(w, h, o.mesh[0], o.mesh[1], o.pattern)
+                    .map_err(|e| mesh_err(e.to_string()))?
             }
             ObjShape::Polygon => {
                 let outline = match (&o.outline, &config.outline) {
@@ -539,12 +573,16 @@ pub fn resolve_scene(
             }
         };
         let density = o.mass / (mesh.measure() * o.thickness);
-        FeModel::new(mesh, vec![mat], vec![density], options).map_err(|e| mesh_err(e.to_string()))?
+        FeModel::new(mesh, vec![mat], vec![density], options)
+            .map_err(|e| mesh_err(e.to_string()))?
     };
     let mut instruments: Vec<Instrument> = Vec::new();
     for ic in &config.instruments {
         if instruments.iter().any(|i| i.name == ic.name) {
-            return Err(fe("instruments.name", format!("'{}' is used twice", ic.name)));
+            return Err(fe(
+                "instruments.name",
+                format!("'{}' is used twice", ic.name),
+            ));
         }
         let spec = ShapeSpec {
             shape: ic.shape,
@@ -560,10 +598,14 @@ pub fn resolve_scene(
             source,
         };
         let path = Path::from_spec(&ic.name, &ic.path).map_err(ierr)?;
-        instruments.push(Instrument::new(&ic.name, spec, path, ic.drives_kappa, ic.remesh).map_err(ierr)?);
+        instruments
+            .push(Instrument::new(&ic.name, spec, path, ic.drives_kappa, ic.remesh).map_err(ierr)?);
     }
     if config.scene.fix_bottom && model.mesh.node_set("bottom").is_empty() {
-        return Err(fe("scene.fix_bottom", "the object has no bottom nodes".into()));
+        return Err(fe(
+            "scene.fix_bottom",
+            "the object has no bottom nodes".into(),
+        ));
     }
     for (i, &t) in config.output.extra_instants.iter().enumerate() {
         if !(t >= 0.0 && t <= config.scene.duration) {
@@ -574,6 +616,7 @@ pub fn resolve_scene(
         }
     }
     let remesh = RemeshOptions {
+        mode: config.scene.remesh_mode,
         max_area: config.scene.remesh_max_area,
         min_angle_deg: o.min_angle.unwrap_or(25.0),
         ..Default::default()

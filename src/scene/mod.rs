@@ -9,5 +9,8 @@ pub mod run;
 pub use config::{
     load_scene, resolve_scene, KappaRule, SceneConfig, SceneError, SceneSettings, SceneSetup,
 };
-pub use output::{run_scene_file, run_setup, summary_json, write_scene_outputs, SceneRun};
+pub use output::{
+    contact_benchmark, run_scene_file, run_setup, summary_json, write_scene_outputs, ContactBench,
+    SceneRun,
+};
 pub use run::{run_scene, Contact, RemeshEvent, RunError, SceneResult, Snapshot};

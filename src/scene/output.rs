@@ -2,6 +2,8 @@
 //! instruments.csv, shapes.json, mesh.json and plots (forces.svg,
 //! shapes.svg). Every file is written atomically.
 
+#![allow(clippy::result_large_err)] // see config.rs
+
 use super::config::{load_scene, SceneError, SceneSetup};
 use super::run::{run_scene, SceneResult};
 use crate::output::plot::{write_line_plot, write_shapes_plot, LinePlot, Series};
@@ -122,7 +124,10 @@ pub fn write_scene_outputs(dir: &Path, run: &SceneRun) -> Result<Vec<PathBuf>, S
         csv.push_str(&format!("{},{}", r.t[k], r.bottom_force[k]));
         for i in 0..insts.len() {
             let f = r.instrument_forces[k][i];
-            csv.push_str(&format!(",{},{},{},{}", f[0], f[1], f[2], r.contact_counts[k][i]));
+            csv.push_str(&format!(
+                ",{},{},{},{}",
+                f[0], f[1], f[2], r.contact_counts[k][i]
+            ));
         }
         csv.push('\n');
     }
@@ -209,4 +214,36 @@ pub fn write_scene_outputs(dir: &Path, run: &SceneRun) -> Result<Vec<PathBuf>, S
         }
     }
     Ok(out)
+}
+
+/// Contact benchmark figures (for `rheograsp bench`).
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct ContactBench {
+    /// Fig. 4.5 scene: nodes, simulated time (s), wall time (s) and
+    /// simulated / wall ratio.
+    pub fig45_nodes: usize,
+    pub fig45_simulated: f64,
+    pub fig45_wall: f64,
+    pub fig45_realtime_factor: f64,
+    /// Fig. 4.9 scene: wall time of its remeshing step (s) and node counts.
+    pub remesh_wall: f64,
+    pub remesh_nodes_before: usize,
+    pub remesh_nodes_after: usize,
+}
+
+/// Runs the shipped Fig. 4.5 (switching) and Fig. 4.9 scenes from
+/// `scene_dir` (normally config/scenes) and reports their timings.
+pub fn contact_benchmark(scene_dir: &Path) -> Result<ContactBench, SceneError> {
+    let a = run_scene_file(&scene_dir.join("fig4-5-semicircle-switching.toml"))?;
+    let b = run_scene_file(&scene_dir.join("fig4-9-narrow-remesh.toml"))?;
+    let ev = b.result.remeshes.first();
+    Ok(ContactBench {
+        fig45_nodes: a.setup.model.mesh.n_nodes(),
+        fig45_simulated: a.setup.settings.duration,
+        fig45_wall: a.result.wall_time,
+        fig45_realtime_factor: a.setup.settings.duration / a.result.wall_time.max(1e-12),
+        remesh_wall: ev.map(|e| e.wall_time).unwrap_or(f64::NAN),
+        remesh_nodes_before: ev.map(|e| e.nodes_before).unwrap_or(0),
+        remesh_nodes_after: ev.map(|e| e.nodes_after).unwrap_or(0),
+    })
 }

@@ -178,13 +178,14 @@ fn build_constraints(
         cons.group(&format!("contact:{}", inst.name));
     }
     for c in contacts {
-        contact_rows(&mut cons, c, &instruments[c.instrument], model.mesh.nodes[c.node]);
+        contact_rows(
+            &mut cons,
+            c,
+            &instruments[c.instrument],
+            model.mesh.nodes[c.node],
+        );
     }
-    Built {
-        cons,
-
-        g_bottom,
-    }
+    Built { cons, g_bottom }
 }
 
 /// Outward normal at a polygon vertex: the normalized sum of the adjacent
@@ -277,10 +278,9 @@ impl Stepper {
         }
         let lam = match sm.clone().cholesky() {
             Some(c) => c.solve(&rhs),
-            None => sm
-                .lu()
-                .solve(&rhs)
-                .ok_or(LinalgError::Factorization("singular contact Schur complement (a node constrained twice?)".into()))?,
+            None => sm.lu().solve(&rhs).ok_or(LinalgError::Factorization(
+                "singular contact Schur complement (a node constrained twice?)".into(),
+            ))?,
         };
         for (j, &(dj, _)) in targets.iter().enumerate() {
             let (z, zm) = &self.resp[&dj];
@@ -301,7 +301,10 @@ impl Stepper {
 }
 
 /// Runs a scene. `progress(fraction)` is called now and then.
-pub fn run_scene(setup: &SceneSetup, mut progress: impl FnMut(f64)) -> Result<SceneResult, RunError> {
+pub fn run_scene(
+    setup: &SceneSetup,
+    mut progress: impl FnMut(f64),
+) -> Result<SceneResult, RunError> {
     let start = Instant::now();
     let s = &setup.settings;
     let instruments = &setup.instruments;
@@ -360,7 +363,11 @@ pub fn run_scene(setup: &SceneSetup, mut progress: impl FnMut(f64)) -> Result<Sc
     let snapshot = |label: &str, t: f64, model: &FeModel<2>, u: &[f64]| Snapshot {
         label: label.to_string(),
         t,
-        triangles: model.mesh.element_iter().map(|e| [e[0], e[1], e[2]]).collect(),
+        triangles: model
+            .mesh
+            .element_iter()
+            .map(|e| [e[0], e[1], e[2]])
+            .collect(),
         positions: model.positions(u).iter().map(|p| [p.x, p.y]).collect(),
     };
     let mut snapshots = vec![snapshot("initial", 0.0, &model, &state.u)];
@@ -428,7 +435,15 @@ pub fn run_scene(setup: &SceneSetup, mut progress: impl FnMut(f64)) -> Result<Sc
                 })
                 .collect();
             let (next, base_mult, lambda) = stepper
-                .contact_step(&model, &built.cons, &state, &x0, &rep0.multipliers, &targets, h)
+                .contact_step(
+                    &model,
+                    &built.cons,
+                    &state,
+                    &x0,
+                    &rep0.multipliers,
+                    &targets,
+                    h,
+                )
                 .map_err(|source| RunError::Solve { t: state.t, source })?;
             if !next.u.iter().all(|x| x.is_finite()) {
                 return Err(RunError::Diverged(t1));
@@ -473,8 +488,7 @@ pub fn run_scene(setup: &SceneSetup, mut progress: impl FnMut(f64)) -> Result<Sc
                         continue;
                     }
                     let q = pose.inverse_apply(x);
-                    if q.norm() > inst.radius * (1.0 + 1e-9) || !inst.contains_local(&q, tol_area)
-                    {
+                    if q.norm() > inst.radius * (1.0 + 1e-9) || !inst.contains_local(&q, tol_area) {
                         continue;
                     }
                     if inst.remesh && !remeshed_inst[ii] {
@@ -531,7 +545,10 @@ pub fn run_scene(setup: &SceneSetup, mut progress: impl FnMut(f64)) -> Result<Sc
                     let mut moved = Vec::new();
                     for c in &contacts {
                         if let Some(nn) = r.old_to_new[c.node] {
-                            moved.push(Contact { node: nn, ..c.clone() });
+                            moved.push(Contact {
+                                node: nn,
+                                ..c.clone()
+                            });
                         }
                     }
                     for (j, &nn) in r.inserted.iter().enumerate() {
