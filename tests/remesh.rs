@@ -101,11 +101,10 @@ fn linear_fields_and_uniform_stresses_transfer_exactly() {
 /// Push the top 2 mm in 4 s, hold; remesh at t = 5 s with a new boundary
 /// point on the left side (no contact change) and compare with the run
 /// without remeshing.
-fn push_run(
-    model0: &FeModel<2>,
-    remesh_at: Option<f64>,
-    mode: RemeshMode,
-) -> (f64, f64, Vec<(Vector2<f64>, Vector2<f64>)>) {
+/// (bottom force, largest |u|, boundary (X, u) at the end)
+type PushOut = (f64, f64, Vec<(Vector2<f64>, Vector2<f64>)>);
+
+fn push_run(model0: &FeModel<2>, remesh_at: Option<f64>, mode: RemeshMode) -> PushOut {
     let mut model = model0.clone();
     let build = |m: &FeModel<2>| {
         let mut c = ConstraintSet::new();
