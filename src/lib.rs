@@ -8,6 +8,7 @@
 //! nothing of any middleware; a simulation step is an explicit function of
 //! state, parameters and inputs.
 
+pub mod contact;
 pub mod estimate;
 pub mod fem;
 pub mod linalg;
@@ -15,4 +16,5 @@ pub mod material;
 pub mod mesh;
 pub mod output;
 pub mod rheology;
+pub mod scene;
 pub mod trial;

@@ -93,6 +93,14 @@ enum Command {
         #[arg(long)]
         name: Option<String>,
     },
+    /// Run a scene with instruments and/or layers (config/scenes/*.toml).
+    Scene {
+        /// Scene file.
+        file: PathBuf,
+        /// Output folder (created if missing).
+        #[arg(long, default_value = "out/scene")]
+        out: PathBuf,
+    },
     /// Print speed figures of the reference trials.
     Bench {
         /// Trial file to time (default: the shipped sweets material 1 dual-moduli trial).
@@ -110,6 +118,9 @@ enum Command {
         /// Skip the parameter-estimation timings.
         #[arg(long)]
         no_estimate: bool,
+        /// Skip the contact-scene timings.
+        #[arg(long)]
+        no_contact: bool,
     },
 }
 
@@ -387,6 +398,43 @@ fn bench_estimate() -> Result<()> {
     Ok(())
 }
 
+fn cmd_scene(file: PathBuf, out: PathBuf) -> Result<()> {
+    let start = Instant::now();
+    let run = rheograsp::scene::run_scene_file(&file)?;
+    let written = rheograsp::scene::write_scene_outputs(&out, &run)?;
+    println!(
+        "scene {} done in {:.3} s; wrote:",
+        file.display(),
+        start.elapsed().as_secs_f64()
+    );
+    for p in written {
+        println!("  {}", p.display());
+    }
+    Ok(())
+}
+
+fn bench_contact() -> Result<()> {
+    let local = PathBuf::from("config/scenes");
+    let dir = if local.exists() {
+        local
+    } else {
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("config/scenes")
+    };
+    let b = rheograsp::scene::contact_benchmark(&dir)?;
+    println!("contact scenes ({}):", dir.display());
+    println!(
+        "  Fig. 4.5 semicircle, {} nodes: {:.2} s simulated in {:.3} s wall = {:.0}x real time",
+        b.fig45_nodes, b.fig45_simulated, b.fig45_wall, b.fig45_realtime_factor
+    );
+    println!(
+        "  Fig. 4.9 remeshing step: {:.3} ms ({} -> {} nodes)",
+        b.remesh_wall * 1e3,
+        b.remesh_nodes_before,
+        b.remesh_nodes_after
+    );
+    Ok(())
+}
+
 fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Trial { file, out, quiet } => cmd_trial(file, out, quiet),
@@ -430,13 +478,18 @@ fn run(cli: Cli) -> Result<()> {
             repeat,
             integrator,
             no_estimate,
+            no_contact,
         } => {
             cmd_bench(trial, meshes, repeat, integrator)?;
             if !no_estimate {
                 bench_estimate()?;
             }
+            if !no_contact {
+                bench_contact()?;
+            }
             Ok(())
         }
+        Command::Scene { file, out } => cmd_scene(file, out),
     }
 }
 

@@ -33,7 +33,14 @@ pub(crate) fn polygon_mesh(trial: &ResolvedTrial) -> Result<crate::mesh::Mesh<2>
 /// format or a Gmsh MSH 4.1 file.
 pub(crate) fn file_mesh(trial: &ResolvedTrial) -> Result<crate::mesh::Mesh<2>, String> {
     let rel = trial.config.object.mesh_file.clone().unwrap_or_default();
-    let path = trial.base.join(&rel);
+    load_mesh_file(&trial.base.join(&rel))
+}
+
+/// Reads a 2D mesh file: rheograsp's `mesh.json` (`nodes`, `elements`,
+/// optional `bottom`/`top`/`top_all`; bottom/top default to the nodes at the
+/// lowest/highest y) or a Gmsh MSH 4.1 file (`.msh`).
+pub fn load_mesh_file(path: &std::path::Path) -> Result<crate::mesh::Mesh<2>, String> {
+    let path = path.to_path_buf();
     let name = path.display().to_string();
     if path.extension().is_some_and(|e| e == "msh") {
         return crate::mesh::gmsh::load_msh2(&path)
