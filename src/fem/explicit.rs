@@ -8,6 +8,9 @@
 //! with ℓ from the constraint stabilization method (Baumgarte):
 //!   A v̇ = b̈ − 2ω (A v − ḃ) − ω² (A u − b),
 //! solved together as the KKT system [M Aᵀ; A 0][v̇; −ℓ] = [f; rhs].
+//! With a nonlinear strain measure ([`super::strain`]) the rate is
+//! Ė = sym(Gᵀ Ḟ) instead of B v and the force uses G σ (G = F for Green,
+//! R for co-rotational).
 //! The step must resolve the fastest modes (ω, c3/mass, stiffness/mass):
 //! [`Rk4Solver::stable_step`] estimates a safe step.
 
@@ -91,12 +94,20 @@ impl Rk4Solver {
         let mut rate = vec![0.0; nv];
         let mut drate = vec![0.0; nv];
         let mut total = vec![0.0; nv];
+        let measure = model.options.strain;
         for (e, el) in model.elements.iter().enumerate() {
             let mat = &model.materials[el.region];
             let dh = &model.dhat_flat[el.region];
             let ee = mat.branch_moduli();
             let cc = mat.branch_viscosities(kappa);
-            el.cauchy_strain(v, &mut rate);
+            let frame = if measure.is_linear() {
+                el.cauchy_strain(v, &mut rate);
+                None
+            } else {
+                let kin = el.kinematics(measure, u);
+                el.strain_rate(&kin.g, v, &mut rate);
+                Some(kin.g)
+            };
             for k in 0..nv {
                 drate[k] = (0..nv).map(|l| dh[k * nv + l] * rate[l]).sum();
             }
@@ -112,7 +123,10 @@ impl Rk4Solver {
                     total[k] += s;
                 }
             }
-            el.add_bt_sigma(&total, -1.0, &mut rhs[..n]);
+            match frame {
+                None => el.add_bt_sigma(&total, -1.0, &mut rhs[..n]),
+                Some(g) => el.add_g_sigma(&g, &total, -1.0, &mut rhs[..n]),
+            }
         }
         let w = self.omega;
         for (r, row) in cons.rows.iter().enumerate() {
@@ -228,6 +242,7 @@ impl Rk4Solver {
             next,
             StepReport {
                 multipliers: end.lambda,
+                ..StepReport::default()
             },
         ))
     }

@@ -19,6 +19,26 @@
 //! L-stable (any step size), first order in the inertial terms, and exact for
 //! the branch stresses when the displacement is piecewise linear in time.
 //! Factorizations are cached per (h, κ, constraint pattern).
+//!
+//! **Nonlinear strain measures** (Green, co-rotational; see
+//! [`super::strain`]). The same time discretization is applied to the strain
+//! E(F) instead of ε: σ_i^{n+1} = a_i σ_i^n + E_i b_i D̂ ΔE, σ_3 = c3 D̂ ΔE/h,
+//! ΔE = E(F_{n+1}) − E(F_n), and the internal force is
+//! f_int(u) = −Σ_e V_e G_e σ_e ∇N_a (G = F for Green, R for co-rotational).
+//! The step is then nonlinear in Δu and solved by Newton iterations on
+//!
+//!   r(Δu) = M(Δu − h v_n)/h² − f_int(u_n + Δu) − f_ext − Aᵀℓ = 0,
+//!   A(u_n + Δu) = b(t_{n+1}),
+//!
+//! each iteration solving [K  Aᵀ; A  0][δ; −ℓ] = [−r̃; b − A(u_n+Δu)]
+//! (r̃ = r without the Aᵀℓ term, ℓ is the new multiplier). K is first the
+//! cached linear matrix M/h² + K_eff (a chord iteration: cheap, converges
+//! fast while rotations and strains are moderate), then, if the chord
+//! iteration contracts slowly, the consistent tangent
+//! M/h² + Σ_e V_e [k_e B_eᵀ D̂ B_e + geometric] (Green: material + geometric
+//! stiffness; co-rotational: R K̂_e Rᵀ with R frozen). The predictor is
+//! Δu = h v_n. See [`NewtonOptions`]. The linear Cauchy step is unchanged
+//! (one solve with the cached factorization).
 
 use super::constraints::ConstraintSet;
 use super::model::FeModel;
@@ -68,12 +88,61 @@ fn region_coefs(
         .collect()
 }
 
+/// Newton settings of the implicit step for the nonlinear strain measures.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NewtonOptions {
+    /// Relative tolerance on the correction (-), > 0: converged when
+    /// ‖δ‖∞ ≤ rtol · ‖Δu‖∞ + atol. Default 1e-7.
+    pub rtol: f64,
+    /// Absolute tolerance as a fraction of the object's size L (bounding-box
+    /// diagonal) (-), > 0: atol = atol_rel · L. Default 1e-11.
+    pub atol_rel: f64,
+    /// Iteration limit per step, ≥ 1. Default 40.
+    pub max_iter: usize,
+    /// Chord iterations (cached linear matrix) allowed before switching to
+    /// the tangent, ≥ 0; the switch also happens as soon as a correction is
+    /// more than half the previous one. 0 = always the tangent. Default 6.
+    pub chord_iter: usize,
+}
+
+impl Default for NewtonOptions {
+    fn default() -> Self {
+        Self {
+            rtol: 1e-7,
+            atol_rel: 1e-11,
+            max_iter: 40,
+            chord_iter: 6,
+        }
+    }
+}
+
+impl NewtonOptions {
+    /// Checks the ranges; the error is (field, message).
+    pub fn validate(&self) -> Result<(), (String, String)> {
+        for (f, v) in [("rtol", self.rtol), ("atol_rel", self.atol_rel)] {
+            if !(v > 0.0 && v.is_finite()) {
+                return Err((f.into(), format!("must be > 0, got {v}")));
+            }
+        }
+        if self.max_iter == 0 {
+            return Err(("max_iter".into(), "must be >= 1, got 0".into()));
+        }
+        Ok(())
+    }
+}
+
 /// The implicit integrator with its factorization cache.
 #[derive(Default)]
 pub struct ImplicitSolver {
     cache: HashMap<(u64, Kappa, u64), Rc<SparseLu>>,
     /// Number of factorizations performed (for diagnostics and benchmarks).
     pub factorizations: usize,
+    /// Newton settings (nonlinear strain measures only).
+    pub newton: NewtonOptions,
+    /// Total Newton iterations so far (diagnostics).
+    pub newton_iterations: usize,
+    /// Iterations that used a freshly factorized tangent (diagnostics).
+    pub tangent_iterations: usize,
 }
 
 impl ImplicitSolver {
@@ -124,6 +193,9 @@ impl ImplicitSolver {
         h: f64,
         f_ext: &[f64],
     ) -> Result<(State, StepReport), LinalgError> {
+        if !model.options.strain.is_linear() {
+            return self.step_nonlinear(model, cons, state, h, f_ext);
+        }
         let nv = FeModel::<D>::NV;
         let n = model.n_dofs();
         let m = cons.len();
@@ -177,6 +249,171 @@ impl ImplicitSolver {
             }
         }
         let multipliers = rhs[n..].iter().map(|y| -y).collect();
-        Ok((next, StepReport { multipliers }))
+        Ok((
+            next,
+            StepReport {
+                multipliers,
+                ..StepReport::default()
+            },
+        ))
+    }
+
+    /// The Newton step of the nonlinear strain measures (module docs).
+    fn step_nonlinear<const D: usize>(
+        &mut self,
+        model: &FeModel<D>,
+        cons: &ConstraintSet,
+        state: &State,
+        h: f64,
+        f_ext: &[f64],
+    ) -> Result<(State, StepReport), LinalgError> {
+        let measure = model.options.strain;
+        let nv = FeModel::<D>::NV;
+        let n = model.n_dofs();
+        let m = cons.len();
+        let ne = model.n_elements();
+        let coefs = region_coefs(&model.materials, h, state.kappa);
+        let opts = self.newton;
+        let t1 = state.t + h;
+
+        // strain at the start of the step and the decayed branch history
+        let mut e0 = vec![0.0; ne * nv];
+        let mut hist = vec![0.0; ne * nv];
+        for (e, el) in model.elements.iter().enumerate() {
+            let c = &coefs[el.region];
+            let k = el.kinematics(measure, &state.u);
+            e0[e * nv..(e + 1) * nv].copy_from_slice(&k.strain[..nv]);
+            let s1 = &state.branch[(e * 2) * nv..(e * 2 + 1) * nv];
+            let s2 = &state.branch[(e * 2 + 1) * nv..(e * 2 + 2) * nv];
+            for k in 0..nv {
+                hist[e * nv + k] = c.a[0] * s1[k] + c.a[1] * s2[k];
+            }
+        }
+        let (lo, hi) = model.mesh.bounding_box();
+        let atol = opts.atol_rel * (hi - lo).norm();
+        let targets: Vec<f64> = cons.rows.iter().map(|r| r.target.eval(t1)[0]).collect();
+
+        // stress σ_tot = hist + k D̂ (E − E_n) of element e at displacement u
+        let stress = |e: usize, el: &super::ElementData<D>, u: &[f64]| {
+            let kin = el.kinematics(measure, u);
+            let c = &coefs[el.region];
+            let dh = &model.dhat_flat[el.region];
+            let mut de = [0.0; 6];
+            for k in 0..nv {
+                de[k] = kin.strain[k] - e0[e * nv + k];
+            }
+            let mut s = [0.0; 6];
+            for k in 0..nv {
+                let ds: f64 = (0..nv).map(|l| dh[k * nv + l] * de[l]).sum();
+                s[k] = hist[e * nv + k] + c.e_eff * ds;
+            }
+            (kin, s, de)
+        };
+
+        let mut du: Vec<f64> = state.v.iter().map(|v| h * v).collect();
+        let mut u = vec![0.0; n];
+        let mut rhs = vec![0.0; n + m];
+        let mut multipliers = vec![0.0; m];
+        let mut use_tangent = opts.chord_iter == 0;
+        let mut prev_norm = f64::INFINITY;
+        let mut converged = false;
+        let mut iters = 0;
+        let mut gs: Vec<(nalgebra::SMatrix<f64, D, D>, [f64; 6])> = Vec::with_capacity(ne);
+        while iters < opts.max_iter {
+            iters += 1;
+            for i in 0..n {
+                u[i] = state.u[i] + du[i];
+            }
+            rhs.iter_mut().for_each(|x| *x = 0.0);
+            model.mass_mul_add(1.0 / h, &state.v, &mut rhs[..n]);
+            model.mass_mul_add(-1.0 / (h * h), &du, &mut rhs[..n]);
+            for i in 0..n {
+                rhs[i] += f_ext[i];
+            }
+            gs.clear();
+            for (e, el) in model.elements.iter().enumerate() {
+                let (kin, s, _) = stress(e, el, &u);
+                el.add_g_sigma(&kin.g, &s, -1.0, &mut rhs[..n]);
+                gs.push((kin.g, s));
+            }
+            for (r, row) in cons.rows.iter().enumerate() {
+                let au: f64 = row.terms.iter().map(|&(d, c)| c * u[d]).sum();
+                rhs[n + r] = targets[r] - au;
+            }
+            if use_tangent {
+                let mut t = Triplets::new(n + m, n + m);
+                model.push_mass(&mut t, 1.0 / (h * h));
+                for (e, el) in model.elements.iter().enumerate() {
+                    let (lam, mu) = model.lame[el.region];
+                    let (g, s) = &gs[e];
+                    let geo = (measure == super::StrainMeasure::Green).then_some(&s[..nv]);
+                    el.add_tangent(g, lam, mu, coefs[el.region].e_eff, geo, |r, c, v| {
+                        t.push(r, c, v)
+                    });
+                }
+                for (r, row) in cons.rows.iter().enumerate() {
+                    for &(d, c) in &row.terms {
+                        t.push(d, n + r, c);
+                        t.push(n + r, d, c);
+                    }
+                }
+                let lu = SparseLu::factor(&t)?;
+                self.factorizations += 1;
+                self.tangent_iterations += 1;
+                lu.solve_in_place(&mut rhs);
+            } else {
+                let lu = self.factor(model, cons, h, state.kappa, &coefs)?;
+                lu.solve_in_place(&mut rhs);
+            }
+            let mut dn = 0.0f64;
+            let mut un = 0.0f64;
+            for i in 0..n {
+                du[i] += rhs[i];
+                dn = dn.max(rhs[i].abs());
+                un = un.max(du[i].abs());
+            }
+            for r in 0..m {
+                multipliers[r] = -rhs[n + r];
+            }
+            if !dn.is_finite() {
+                break;
+            }
+            if dn <= opts.rtol * un + atol {
+                converged = true;
+                break;
+            }
+            if !use_tangent && (iters >= opts.chord_iter || dn > 0.5 * prev_norm) {
+                use_tangent = true;
+            }
+            prev_norm = dn;
+        }
+        self.newton_iterations += iters;
+
+        let mut next = state.clone();
+        next.t = t1;
+        for i in 0..n {
+            next.u[i] = state.u[i] + du[i];
+            next.v[i] = du[i] / h;
+        }
+        for (e, el) in model.elements.iter().enumerate() {
+            let c = &coefs[el.region];
+            let dh = &model.dhat_flat[el.region];
+            let (_, _, de) = stress(e, el, &next.u);
+            for i in 0..2 {
+                let s = &mut next.branch[(e * 2 + i) * nv..(e * 2 + i + 1) * nv];
+                for k in 0..nv {
+                    let ds: f64 = (0..nv).map(|l| dh[k * nv + l] * de[l]).sum();
+                    s[k] = c.a[i] * s[k] + c.eb[i] * ds;
+                }
+            }
+        }
+        Ok((
+            next,
+            StepReport {
+                multipliers,
+                newton_iterations: iters,
+                newton_converged: converged,
+            },
+        ))
     }
 }

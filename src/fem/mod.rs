@@ -13,11 +13,13 @@ pub mod explicit;
 pub mod implicit;
 pub mod model;
 pub mod state;
+pub mod strain;
 pub mod voigt;
 
 pub use constraints::{ConstraintRow, ConstraintSet, Trajectory};
 pub use element::ElementData;
 pub use explicit::Rk4Solver;
-pub use implicit::ImplicitSolver;
+pub use implicit::{ImplicitSolver, NewtonOptions};
 pub use model::{FeModel, MassLumping, ModelError, ModelOptions, StrainMeasure};
 pub use state::{State, StepReport};
+pub use strain::{polar_rotation, Kinematics};

@@ -9,14 +9,7 @@ use crate::mesh::{simplex_gradients, Mesh, MeshError};
 use nalgebra::{DMatrix, SVector};
 use serde::{Deserialize, Serialize};
 
-/// Strain measure of the element kinematics.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum StrainMeasure {
-    /// Linear Cauchy strain ε = sym(∇u) (thesis 3.1) (default).
-    #[default]
-    Cauchy,
-}
+pub use super::strain::StrainMeasure;
 
 /// Mass matrix discretization.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -37,7 +30,8 @@ pub struct ModelOptions {
     pub thickness: f64,
     /// Plane strain (default, Eq. 3.3) or plane stress for 2D.
     pub plane: PlaneMode,
-    /// Strain measure (default Cauchy).
+    /// Strain measure: "cauchy" (default), "green" or "corotational"
+    /// (see [`super::strain`]).
     pub strain: StrainMeasure,
     /// Mass matrix (default lumped).
     pub mass: MassLumping,
@@ -324,5 +318,45 @@ impl<const D: usize> FeModel<D> {
                 q
             })
             .collect()
+    }
+
+    /// Elastic energy Σ_e U_e (J) of the object at displacement `u` for the
+    /// model's strain measure, with every region's Young's modulus set to
+    /// `modulus` (Pa) and its own Poisson's ratio (Eqs. 3.40–3.42).
+    pub fn elastic_energy(&self, u: &[f64], modulus: f64) -> f64 {
+        self.elements
+            .iter()
+            .map(|el| {
+                let (lam, mu) = self.lame[el.region];
+                el.elastic_energy(self.options.strain, u, modulus, lam, mu)
+            })
+            .sum()
+    }
+
+    /// Elastic internal (resisting) force p = Σ_e V_e G_e σ_e ∇N_a = ∂U/∂u
+    /// (N per dof) at displacement `u`, for the model's strain measure and an
+    /// elastic stress σ_e = modulus · D̂ E(u); the force the elements exert on
+    /// the nodes is −p.
+    pub fn elastic_forces(&self, u: &[f64], modulus: f64) -> Vec<f64> {
+        let mut p = vec![0.0; self.n_dofs()];
+        for el in &self.elements {
+            let (lam, mu) = self.lame[el.region];
+            let (s, g) = el.elastic_stress(self.options.strain, u, modulus, lam, mu);
+            el.add_g_sigma(&g, &s, 1.0, &mut p);
+        }
+        p
+    }
+
+    /// Area (2D) or volume (3D) of the deformed object at displacement `u`
+    /// (m² or m³): Σ_e signed measure of the deformed simplex.
+    pub fn deformed_measure(&self, u: &[f64]) -> f64 {
+        let x = self.positions(u);
+        self.elements
+            .iter()
+            .map(|el| {
+                let pts: Vec<SVector<f64, D>> = el.nodes[..=D].iter().map(|&n| x[n]).collect();
+                crate::mesh::signed_measure(&pts)
+            })
+            .sum()
     }
 }

@@ -32,9 +32,25 @@ impl State {
 }
 
 /// What a step reports besides the new state.
-#[derive(Debug, Clone, PartialEq, Default)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct StepReport {
     /// Lagrange multipliers ℓ of the constraint rows (N): the force each
     /// constraint applies to the object along its row.
     pub multipliers: Vec<f64>,
+    /// Newton iterations of an implicit step with a nonlinear strain measure
+    /// (0 for the linear Cauchy step and for RK4).
+    pub newton_iterations: usize,
+    /// False if the Newton iteration stopped at its iteration limit without
+    /// meeting its tolerance (the state is then the last iterate).
+    pub newton_converged: bool,
+}
+
+impl Default for StepReport {
+    fn default() -> Self {
+        Self {
+            multipliers: Vec::new(),
+            newton_iterations: 0,
+            newton_converged: true,
+        }
+    }
 }
