@@ -82,7 +82,11 @@ fn rot2(th: f64) -> Matrix2<f64> {
 }
 
 fn rot3() -> Matrix3<f64> {
-    *Rotation3::from_axis_angle(&nalgebra::Unit::new_normalize(Vector3::new(1.0, 2.0, -0.5)), 1.3).matrix()
+    *Rotation3::from_axis_angle(
+        &nalgebra::Unit::new_normalize(Vector3::new(1.0, 2.0, -0.5)),
+        1.3,
+    )
+    .matrix()
 }
 
 #[test]
@@ -159,11 +163,10 @@ fn driven_rotation_by_90_degrees() {
         for _ in 0..40 {
             st = solver.step(&m, &cons, &st, 0.05, &f).unwrap().0;
         }
-        let moved = st
-            .u
-            .iter()
-            .zip(&held)
-            .fold(0.0f64, |a, (x, y)| a.max((x - y).abs()));
+        let moved =
+            st.u.iter()
+                .zip(&held)
+                .fold(0.0f64, |a, (x, y)| a.max((x - y).abs()));
         let area1 = m.deformed_measure(&st.u);
         if s == StrainMeasure::Cauchy {
             assert!(fmax > 0.01 * scale, "Cauchy constraint force {fmax}");
@@ -189,7 +192,8 @@ fn patch_test<const D: usize>(mesh: Mesh<D>, f: SMatrix<f64, D, D>, s: StrainMea
     let g = cons.group("boundary");
     let mut interior = 0;
     for (i, x) in m.mesh.nodes.iter().enumerate() {
-        let on_boundary = (0..D).any(|k| (x[k] - lo[k]).abs() < 1e-12 || (x[k] - hi[k]).abs() < 1e-12)
+        let on_boundary = (0..D)
+            .any(|k| (x[k] - lo[k]).abs() < 1e-12 || (x[k] - hi[k]).abs() < 1e-12)
             || (D == 2 && is_on_outline_2d(&m, i));
         if on_boundary {
             for k in 0..D {
@@ -366,7 +370,10 @@ fn green_and_cauchy_tangents_match_finite_differences() {
     tangent_check(&m2, StrainMeasure::Green, &u2);
     tangent_check(&m2, StrainMeasure::Cauchy, &u2);
     let m3 = model(mesh3(), StrainMeasure::Green, 1000.0);
-    let u3 = affine(&m3, &(rot3() * Matrix3::new(1.1, 0.1, 0.0, 0.0, 0.9, 0.0, 0.0, 0.05, 1.2)));
+    let u3 = affine(
+        &m3,
+        &(rot3() * Matrix3::new(1.1, 0.1, 0.0, 0.0, 0.9, 0.0, 0.0, 0.05, 1.2)),
+    );
     tangent_check(&m3, StrainMeasure::Green, &u3);
     tangent_check(&m3, StrainMeasure::Cauchy, &u3);
 }
