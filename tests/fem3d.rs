@@ -163,7 +163,10 @@ fn cauchy_green_sweeps() {
         assert!(diff > prev, "difference must grow with the input");
         prev = diff;
     }
-    assert!(prev > 0.03, "Green must depart from Cauchy at 40 % local strain");
+    assert!(
+        prev > 0.03,
+        "Green must depart from Cauchy at 40 % local strain"
+    );
 
     // Fig. 3.5: corner pulled up by 0.01 .. 0.04 N
     let fs = [0.01, 0.02, 0.03, 0.04];
@@ -196,6 +199,7 @@ fn cauchy_green_sweeps() {
 fn push_and_roll_area() {
     let spec = PushRollSpec::default();
     let mut ratios = Vec::new();
+    let mut maxes = Vec::new();
     for s in [
         StrainMeasure::Cauchy,
         StrainMeasure::Green,
@@ -213,10 +217,28 @@ fn push_and_roll_area() {
             r.steps
         );
         ratios.push(r.area_ratio_final);
+        maxes.push(r.area_ratio_max);
     }
-    assert!(ratios[0] > 1.02, "Cauchy disc should grow: {}", ratios[0]);
+    // Cauchy: the disc grows during rolling (spurious expansion, Fig. 3.6)
+    // and ends larger than it started; Green / co-rotational never exceed
+    // the initial area and end within 2 % of it.
+    assert!(
+        maxes[0] > 1.03,
+        "Cauchy disc should grow while rolling: {}",
+        maxes[0]
+    );
+    assert!(
+        ratios[0] > 1.0,
+        "Cauchy disc should end larger: {}",
+        ratios[0]
+    );
+    assert!(maxes[1] < 1.0 + 1e-6 && maxes[2] < 1.0 + 1e-6, "{maxes:?}");
     assert!((ratios[1] - 1.0).abs() < 0.02, "Green: {}", ratios[1]);
-    assert!((ratios[2] - 1.0).abs() < 0.02, "co-rotational: {}", ratios[2]);
+    assert!(
+        (ratios[2] - 1.0).abs() < 0.02,
+        "co-rotational: {}",
+        ratios[2]
+    );
 }
 
 /// 3D mesh convergence of the sweets material 1 slab (Cauchy, shortened
@@ -246,6 +268,9 @@ fn sweets_slab_3d_convergence() {
     }
     let d1 = (peaks[1] - peaks[0]).abs();
     let d2 = (peaks[2] - peaks[1]).abs();
-    println!("successive differences {d1:.5} N, {d2:.5} N (ratio {:.2})", d1 / d2);
+    println!(
+        "successive differences {d1:.5} N, {d2:.5} N (ratio {:.2})",
+        d1 / d2
+    );
     assert!(d2 < 0.6 * d1, "no convergence: {peaks:?}");
 }

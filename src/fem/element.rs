@@ -1,6 +1,8 @@
 //! Per-element data and kinematics of linear simplices (one code path for
 //! triangles and tetrahedra).
 
+#![allow(clippy::needless_range_loop)]
+
 use super::strain::{Kinematics, StrainMeasure};
 use super::voigt::{strain_to_voigt, stress_from_voigt, voigt_len};
 use nalgebra::{SMatrix, SVector};

@@ -14,6 +14,8 @@
 //! The step must resolve the fastest modes (ω, c3/mass, stiffness/mass):
 //! [`Rk4Solver::stable_step`] estimates a safe step.
 
+#![allow(clippy::needless_range_loop)]
+
 use super::constraints::ConstraintSet;
 use super::model::FeModel;
 use super::state::{State, StepReport};

@@ -40,11 +40,16 @@
 //! Δu = h v_n. See [`NewtonOptions`]. The linear Cauchy step is unchanged
 //! (one solve with the cached factorization).
 
+#![allow(clippy::needless_range_loop)]
+
 use super::constraints::ConstraintSet;
 use super::model::FeModel;
 use super::state::{State, StepReport};
-use crate::linalg::{LinalgError, SparseLu, Triplets};
+use crate::linalg::{Csr, LinalgError, SparseLu, Triplets};
 use crate::material::Kappa;
+use faer::sparse::linalg::solvers::{Llt, SymbolicLlt};
+use faer::sparse::{SparseColMat, Triplet};
+use faer::Side;
 use std::collections::HashMap;
 use std::rc::Rc;
 
@@ -88,11 +93,93 @@ fn region_coefs(
         .collect()
 }
 
+/// (constraint pattern id, column pointers, row indices, symbolic Cholesky).
+type SymbolicCache = (u64, Vec<usize>, Vec<usize>, SymbolicLlt<usize>);
+
+/// A factorized step matrix with its constraints.
+enum Factor {
+    /// Full KKT matrix [K Aᵀ; A 0] by sparse LU.
+    Kkt(SparseLu),
+    /// Prescribed dofs condensed out, K_ff by sparse Cholesky.
+    Condensed {
+        k: Csr,
+        llt: Llt<usize, f64>,
+        free: Vec<usize>,
+        row_of: Vec<usize>,
+        coef: Vec<f64>,
+        nf: usize,
+    },
+}
+
+impl Factor {
+    /// Solves the KKT system in place: on input `b = [f; c]` (n + m), on
+    /// output `[Δu; y]` with K Δu + Aᵀ y = f, A Δu = c.
+    fn solve_in_place(&self, b: &mut [f64]) {
+        match self {
+            Factor::Kkt(lu) => lu.solve_in_place(b),
+            Factor::Condensed {
+                k,
+                llt,
+                free,
+                row_of,
+                coef,
+                nf,
+            } => {
+                use faer::linalg::solvers::Solve;
+                let n = free.len();
+                let mut x = vec![0.0; n];
+                for d in 0..n {
+                    if row_of[d] != usize::MAX {
+                        x[d] = b[n + row_of[d]] / coef[row_of[d]];
+                    }
+                }
+                // r_f = f_f − K_fc x_c
+                let mut rf = vec![0.0; *nf];
+                for d in 0..n {
+                    let fd = free[d];
+                    if fd == usize::MAX {
+                        continue;
+                    }
+                    let mut sum = b[d];
+                    for p in k.row_ptr[d]..k.row_ptr[d + 1] {
+                        let c = k.cols[p];
+                        if free[c] == usize::MAX {
+                            sum -= k.vals[p] * x[c];
+                        }
+                    }
+                    rf[fd] = sum;
+                }
+                llt.solve_in_place(faer::ColMut::from_slice_mut(&mut rf).as_mat_mut());
+                for d in 0..n {
+                    if free[d] != usize::MAX {
+                        x[d] = rf[free[d]];
+                    }
+                }
+                // multipliers of the prescribed rows: y = (f_d − (K x)_d) / c
+                for d in 0..n {
+                    let r = row_of[d];
+                    if r == usize::MAX {
+                        continue;
+                    }
+                    let mut kx = 0.0;
+                    for p in k.row_ptr[d]..k.row_ptr[d + 1] {
+                        kx += k.vals[p] * x[k.cols[p]];
+                    }
+                    b[n + r] = (b[d] - kx) / coef[r];
+                }
+                b[..n].copy_from_slice(&x);
+            }
+        }
+    }
+}
+
 /// Newton settings of the implicit step for the nonlinear strain measures.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct NewtonOptions {
-    /// Relative tolerance on the correction (-), > 0: converged when
-    /// ‖δ‖∞ ≤ rtol · ‖Δu‖∞ + atol. Default 1e-7.
+    /// Relative tolerance on the correction (-), > 0: converged when the
+    /// estimated remaining error (‖δ‖∞, or ρ/(1−ρ)‖δ‖∞ with the observed
+    /// contraction ρ = ‖δ_k‖/‖δ_{k−1}‖ < ½) is ≤ rtol · ‖Δu‖∞ + atol.
+    /// Default 1e-7.
     pub rtol: f64,
     /// Absolute tolerance as a fraction of the object's size L (bounding-box
     /// diagonal) (-), > 0: atol = atol_rel · L. Default 1e-11.
@@ -134,7 +221,10 @@ impl NewtonOptions {
 /// The implicit integrator with its factorization cache.
 #[derive(Default)]
 pub struct ImplicitSolver {
-    cache: HashMap<(u64, Kappa, u64), Rc<SparseLu>>,
+    cache: HashMap<(u64, Kappa, u64), Rc<Factor>>,
+    /// Symbolic Cholesky of the condensed matrix per constraint pattern
+    /// (the sparsity does not depend on h or κ).
+    symbolic: Option<SymbolicCache>,
     /// Number of factorizations performed (for diagnostics and benchmarks).
     pub factorizations: usize,
     /// Newton settings (nonlinear strain measures only).
@@ -143,6 +233,9 @@ pub struct ImplicitSolver {
     pub newton_iterations: usize,
     /// Iterations that used a freshly factorized tangent (diagnostics).
     pub tangent_iterations: usize,
+    /// Strains at the end of the last nonlinear step: (strain measure, u, E per element),
+    /// reused as E(F_n) when the next step starts from that u.
+    last_strain: Option<(super::StrainMeasure, Vec<f64>, Vec<f64>)>,
 }
 
 impl ImplicitSolver {
@@ -157,29 +250,117 @@ impl ImplicitSolver {
         h: f64,
         kappa: Kappa,
         coefs: &[RegionCoef],
-    ) -> Result<Rc<SparseLu>, LinalgError> {
+    ) -> Result<Rc<Factor>, LinalgError> {
         let key = (h.to_bits(), kappa, cons.pattern_id());
         if let Some(lu) = self.cache.get(&key) {
             return Ok(lu.clone());
         }
-        if self.cache.len() > 256 {
+        if self.cache.len() >= 32 {
             self.cache.clear();
         }
         let n = model.n_dofs();
-        let m = cons.len();
-        let mut t = Triplets::new(n + m, n + m);
+        let mut t = Triplets::new(n, n);
         model.push_mass(&mut t, 1.0 / (h * h));
         model.push_stiffness(&mut t, |e| coefs[model.elements[e].region].e_eff);
+        let f = Rc::new(self.build_factor(cons, t, Some(cons.pattern_id()))?);
+        self.factorizations += 1;
+        self.cache.insert(key, f.clone());
+        Ok(f)
+    }
+
+    /// Factorizes the step matrix `k` (n × n, symmetric) with the constraint
+    /// rows: by condensation and sparse Cholesky when every row prescribes a
+    /// distinct single dof and the condensed matrix is positive definite,
+    /// else as the full KKT matrix by sparse LU. `sym_key` enables reuse of
+    /// the symbolic Cholesky analysis.
+    fn build_factor(
+        &mut self,
+        cons: &ConstraintSet,
+        k: Triplets,
+        sym_key: Option<u64>,
+    ) -> Result<Factor, LinalgError> {
+        let n = k.n_rows;
+        let m = cons.len();
+        // prescribed dofs
+        let mut row_of = vec![usize::MAX; n];
+        let mut simple = true;
+        for (r, row) in cons.rows.iter().enumerate() {
+            if row.terms.len() != 1 || row.terms[0].1 == 0.0 || row_of[row.terms[0].0] != usize::MAX
+            {
+                simple = false;
+                break;
+            }
+            row_of[row.terms[0].0] = r;
+        }
+        if simple {
+            let mut free = vec![usize::MAX; n];
+            let mut nf = 0;
+            for d in 0..n {
+                if row_of[d] == usize::MAX {
+                    free[d] = nf;
+                    nf += 1;
+                }
+            }
+            let trip: Vec<Triplet<usize, usize, f64>> = k
+                .entries
+                .iter()
+                .filter_map(|&(r, c, v)| {
+                    let (fr, fc) = (free[r], free[c]);
+                    (fr != usize::MAX && fc != usize::MAX && fr >= fc)
+                        .then(|| Triplet::new(fr, fc, v))
+                })
+                .collect();
+            if nf > 0 {
+                let mat = SparseColMat::<usize, f64>::try_new_from_triplets(nf, nf, &trip)
+                    .map_err(|e| LinalgError::Assembly(format!("{e:?}")))?;
+                let sym = match (&self.symbolic, sym_key) {
+                    (Some((key, cp, ri, s)), Some(k2))
+                        if *key == k2
+                            && cp.as_slice() == mat.symbolic().col_ptr()
+                            && ri.as_slice() == mat.symbolic().row_idx() =>
+                    {
+                        Some(s.clone())
+                    }
+                    _ => None,
+                };
+                let sym = match sym {
+                    Some(s) => s,
+                    None => {
+                        let s = SymbolicLlt::try_new(mat.symbolic(), Side::Lower)
+                            .map_err(|e| LinalgError::Factorization(format!("{e:?}")))?;
+                        if let Some(k2) = sym_key {
+                            self.symbolic = Some((
+                                k2,
+                                mat.symbolic().col_ptr().to_vec(),
+                                mat.symbolic().row_idx().to_vec(),
+                                s.clone(),
+                            ));
+                        }
+                        s
+                    }
+                };
+                if let Ok(llt) = Llt::try_new_with_symbolic(sym, mat.as_ref(), Side::Lower) {
+                    return Ok(Factor::Condensed {
+                        k: k.to_csr(),
+                        llt,
+                        free,
+                        row_of,
+                        coef: cons.rows.iter().map(|r| r.terms[0].1).collect(),
+                        nf,
+                    });
+                }
+            }
+        }
+        let mut t = k;
+        t.n_rows = n + m;
+        t.n_cols = n + m;
         for (r, row) in cons.rows.iter().enumerate() {
             for &(d, c) in &row.terms {
                 t.push(d, n + r, c);
                 t.push(n + r, d, c);
             }
         }
-        let lu = Rc::new(SparseLu::factor(&t)?);
-        self.factorizations += 1;
-        self.cache.insert(key, lu.clone());
-        Ok(lu)
+        Ok(Factor::Kkt(SparseLu::factor(&t)?))
     }
 
     /// Advances `state` by `h` (s) under the constraints and the external
@@ -277,12 +458,19 @@ impl ImplicitSolver {
         let t1 = state.t + h;
 
         // strain at the start of the step and the decayed branch history
-        let mut e0 = vec![0.0; ne * nv];
+        let cached = match self.last_strain.take() {
+            Some((ms, u, e)) if ms == measure && u == state.u && e.len() == ne * nv => Some(e),
+            _ => None,
+        };
+        let have_e0 = cached.is_some();
+        let mut e0 = cached.unwrap_or_else(|| vec![0.0; ne * nv]);
         let mut hist = vec![0.0; ne * nv];
         for (e, el) in model.elements.iter().enumerate() {
             let c = &coefs[el.region];
-            let k = el.kinematics(measure, &state.u);
-            e0[e * nv..(e + 1) * nv].copy_from_slice(&k.strain[..nv]);
+            if !have_e0 {
+                let k = el.kinematics(measure, &state.u);
+                e0[e * nv..(e + 1) * nv].copy_from_slice(&k.strain[..nv]);
+            }
             let s1 = &state.branch[(e * 2) * nv..(e * 2 + 1) * nv];
             let s2 = &state.branch[(e * 2 + 1) * nv..(e * 2 + 2) * nv];
             for k in 0..nv {
@@ -341,7 +529,7 @@ impl ImplicitSolver {
                 rhs[n + r] = targets[r] - au;
             }
             if use_tangent {
-                let mut t = Triplets::new(n + m, n + m);
+                let mut t = Triplets::new(n, n);
                 model.push_mass(&mut t, 1.0 / (h * h));
                 for (e, el) in model.elements.iter().enumerate() {
                     let (lam, mu) = model.lame[el.region];
@@ -351,13 +539,7 @@ impl ImplicitSolver {
                         t.push(r, c, v)
                     });
                 }
-                for (r, row) in cons.rows.iter().enumerate() {
-                    for &(d, c) in &row.terms {
-                        t.push(d, n + r, c);
-                        t.push(n + r, d, c);
-                    }
-                }
-                let lu = SparseLu::factor(&t)?;
+                let lu = self.build_factor(cons, t, Some(cons.pattern_id()))?;
                 self.factorizations += 1;
                 self.tangent_iterations += 1;
                 lu.solve_in_place(&mut rhs);
@@ -375,10 +557,18 @@ impl ImplicitSolver {
             for r in 0..m {
                 multipliers[r] = -rhs[n + r];
             }
-            if !dn.is_finite() {
+            if !dn.is_finite() || rhs[..n].iter().any(|x| !x.is_finite()) {
                 break;
             }
-            if dn <= opts.rtol * un + atol {
+            // error left after this correction: ‖δ‖ itself, or ρ/(1−ρ)‖δ‖
+            // with the observed contraction ρ < 1/2
+            let rho = dn / prev_norm;
+            let err = if prev_norm.is_finite() && rho < 0.5 {
+                dn * rho / (1.0 - rho)
+            } else {
+                dn
+            };
+            if err <= opts.rtol * un + atol {
                 converged = true;
                 break;
             }
@@ -395,10 +585,14 @@ impl ImplicitSolver {
             next.u[i] = state.u[i] + du[i];
             next.v[i] = du[i] / h;
         }
+        let mut e1 = vec![0.0; ne * nv];
         for (e, el) in model.elements.iter().enumerate() {
             let c = &coefs[el.region];
             let dh = &model.dhat_flat[el.region];
             let (_, _, de) = stress(e, el, &next.u);
+            for k in 0..nv {
+                e1[e * nv + k] = e0[e * nv + k] + de[k];
+            }
             for i in 0..2 {
                 let s = &mut next.branch[(e * 2 + i) * nv..(e * 2 + i + 1) * nv];
                 for k in 0..nv {
@@ -407,6 +601,7 @@ impl ImplicitSolver {
                 }
             }
         }
+        self.last_strain = Some((measure, next.u.clone(), e1));
         Ok((
             next,
             StepReport {

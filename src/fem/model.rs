@@ -1,5 +1,7 @@
 //! The assembled finite-element model: geometry, materials, mass.
 
+#![allow(clippy::needless_range_loop)]
+
 use super::element::ElementData;
 use super::voigt::voigt_len;
 use crate::linalg::{Csr, Triplets};

@@ -11,6 +11,8 @@
 //! boundary nodes within a given angle of the top (instrument) and bottom
 //! (floor) of the circle.
 
+#![allow(clippy::needless_range_loop)]
+
 use super::{
     ConstraintSet, FeModel, ImplicitSolver, ModelError, ModelOptions, State, StrainMeasure,
     Trajectory,
@@ -114,7 +116,8 @@ pub struct PushRollSpec {
     pub density: f64,
     /// Material: thesis 3.2.3 gives E1 = 200 Pa, E2 = 500 Pa,
     /// c1 = 8000 Pa·s, c2 = 5000 Pa·s, c3 = 100 Pa·s; γ is not stated,
-    /// default 0.4.
+    /// default 0.49 (nearly incompressible, so that area changes show the
+    /// kinematic artefact rather than the material's compressibility).
     pub material: FiveElement,
     /// Instrument speed (m/s), > 0. Default 0.01 (thesis).
     pub speed: f64,
@@ -142,7 +145,7 @@ impl Default for PushRollSpec {
             radius: 0.1,
             thickness: 0.01,
             density: 1000.0,
-            material: FiveElement::single(0.4, 200.0, 500.0, 8000.0, 5000.0, 100.0),
+            material: FiveElement::single(0.49, 200.0, 500.0, 8000.0, 5000.0, 100.0),
             speed: 0.01,
             t_push: 5.0,
             t_roll: 5.0,

@@ -68,6 +68,8 @@
 //! row `(K, K)` is `G_{mK} ∂_K N_a`, row `(K, L)` (engineering shear) is
 //! `G_{mK} ∂_L N_a + G_{mL} ∂_K N_a`.
 
+#![allow(clippy::needless_range_loop)]
+
 use super::voigt::strain_to_voigt;
 use crate::mesh::inverse;
 use nalgebra::{Matrix3, SMatrix};
