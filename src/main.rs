@@ -164,16 +164,18 @@ impl LazyProgress {
     }
 }
 
-fn cmd_trial(file: PathBuf, out: PathBuf, quiet: bool) -> Result<()> {
-    let trial = load_trial(&file)?;
-    let mut progress = LazyProgress::new(quiet);
-    let run = run_trial(&trial, |f| progress.update(f))?;
-    progress.finish();
-    let written = write_outputs(&out, &trial, &run)?;
+fn report_run<const D: usize>(
+    trial: &rheograsp::trial::ResolvedTrial,
+    run: &rheograsp::trial::output::TrialRun<D>,
+    out: &std::path::Path,
+) -> Result<()> {
+    let written = write_outputs(out, trial, run)?;
     let r = &run.result;
     println!(
-        "trial '{}': {} nodes, {} elements, {} steps in {:.3} s",
+        "trial '{}' ({}D, {:?} strain): {} nodes, {} elements, {} steps in {:.3} s",
         trial.config.name,
+        D,
+        trial.model_options.strain,
         run.model.mesh.n_nodes(),
         run.model.mesh.n_elements(),
         r.steps,
@@ -186,10 +188,36 @@ fn cmd_trial(file: PathBuf, out: PathBuf, quiet: bool) -> Result<()> {
         r.residual_top_center * 1e3
     );
     println!("wrote:");
-    for p in written {
+    for p in written
+        .iter()
+        .filter(|p| p.extension().is_none_or(|e| e != "vtu"))
+    {
         println!("  {}", p.display());
     }
+    let n_vtu = written
+        .iter()
+        .filter(|p| p.extension().is_some_and(|e| e == "vtu"))
+        .count();
+    println!(
+        "  {} ({} .vtu snapshots)",
+        out.join("shapes/").display(),
+        n_vtu
+    );
     Ok(())
+}
+
+fn cmd_trial(file: PathBuf, out: PathBuf, quiet: bool) -> Result<()> {
+    let trial = load_trial(&file)?;
+    let mut progress = LazyProgress::new(quiet);
+    if trial.config.object.dimension == 3 {
+        let run = rheograsp::trial::output::run_trial_3d(&trial, |f| progress.update(f))?;
+        progress.finish();
+        report_run(&trial, &run, &out)
+    } else {
+        let run = run_trial(&trial, |f| progress.update(f))?;
+        progress.finish();
+        report_run(&trial, &run, &out)
+    }
 }
 
 fn cmd_materials() -> Result<()> {
@@ -253,7 +281,7 @@ fn cmd_bench(
             .and_then(|(a, b)| Some((a.parse::<usize>().ok()?, b.parse::<usize>().ok()?)))
             .with_context(|| format!("--meshes: expected NXxNY such as 4x4, got \"{spec}\""))?;
         let mut t = base.clone();
-        t.config.object.mesh = [nx, ny];
+        t.config.object.mesh = Some(vec![nx, ny]);
         let mut times = Vec::new();
         let mut last = None;
         for _ in 0..repeat.max(1) {

@@ -232,7 +232,10 @@ pub fn synthesize(trial: &ResolvedTrial, opts: &SynthOptions) -> Result<Experime
         },
         protocol: spec,
         model: ModelSpec {
-            mesh: c.object.mesh,
+            mesh: c.object.divisions_2d().map_err(|message| SynthError::Trial {
+                file: trial.file.clone(),
+                message: format!("object.mesh: {message}"),
+            })?,
             c3: m.c3,
         },
         t,

@@ -477,6 +477,7 @@ pub fn resolve_scene(
             }
         }
         let density = o.mass / (w * total * o.thickness);
+        let div = o.divisions_2d().map_err(|m| fe("object.mesh", m))?;
         let mut layers = Vec::new();
         let mut y = 0.0;
         for (i, l) in config.layers.iter().enumerate() {
@@ -484,7 +485,7 @@ pub fn resolve_scene(
                 resolve_material(&l.material, file, &format!("layers[{i}].material"), base)?;
             let rows = l
                 .rows
-                .unwrap_or_else(|| ((o.mesh[1] as f64 * l.height / total).round() as usize).max(1));
+                .unwrap_or_else(|| ((div[1] as f64 * l.height / total).round() as usize).max(1));
             let y0 = l.y0.unwrap_or(y);
             layers.push(Layer {
                 name: l.name.clone(),
@@ -497,11 +498,12 @@ pub fn resolve_scene(
             });
             y = y0 + l.height;
         }
-        let lo = layered_rectangle(w, o.mesh[0], &layers, o.pattern, config.scene.layering)
-            .map_err(|source| SceneError::Layers {
+        let lo = layered_rectangle(w, div[0], &layers, o.pattern, config.scene.layering).map_err(
+            |source| SceneError::Layers {
                 file: file.to_string(),
                 source,
-            })?;
+            },
+        )?;
         pairs = lo.interface_pairs.clone();
         layers_info = layers
             .iter()
@@ -526,6 +528,12 @@ pub fn resolve_scene(
         let (mat, name) = resolve_material(m, file, "material", base)?;
         material_name = name;
         let mesh = match o.shape {
+            ObjShape::Box => {
+                return Err(fe(
+                    "object.shape",
+                    "\"box\" is a 3D shape; 2D scenes use rectangle, polygon or mesh".into(),
+                ))
+            }
             ObjShape::Mesh => {
                 let rel = o.mesh_file.as_ref().ok_or_else(|| {
                     fe(
@@ -542,8 +550,8 @@ pub fn resolve_scene(
                 let h = o
                     .height
                     .ok_or_else(|| fe("object.height", "missing (m)".into()))?;
-                rectangle(w, h, o.mesh[0], o.mesh[1], o.pattern)
-                    .map_err(|e| mesh_err(e.to_string()))?
+                let div = o.divisions_2d().map_err(|m| fe("object.mesh", m))?;
+                rectangle(w, h, div[0], div[1], o.pattern).map_err(|e| mesh_err(e.to_string()))?
             }
             ObjShape::Polygon => {
                 let outline = match (&o.outline, &config.outline) {

@@ -36,17 +36,27 @@ pub enum ShapeKind {
     Rectangle,
     /// A closed polygon `outline` meshed by constrained Delaunay triangulation.
     Polygon,
-    /// A triangle mesh read from `mesh_file`: a `mesh.json` as rheograsp
+    /// A mesh read from `mesh_file`: in 2D a `mesh.json` as rheograsp
     /// writes it (`nodes`, `elements`, optional `bottom`/`top` node ids) or a
-    /// Gmsh MSH 4.1 file (physical groups "bottom"/"top").
+    /// Gmsh MSH 4.1 file; in 3D a Gmsh MSH 4.1 tetrahedral file. Physical
+    /// groups "bottom"/"top" name the fixed and pushed nodes (default: the
+    /// nodes at the lowest / highest vertical coordinate).
+    #[serde(alias = "mesh-file")]
     Mesh,
+    /// 3D only: a `width × thickness × height` box (x, y, z; z up) of
+    /// tetrahedra, `mesh = [nx, ny, nz]` cells of 6 tetrahedra each.
+    Box,
 }
 
 /// `[object]`: geometry, mass and mesh of the object.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ObjectConfig {
-    /// "rectangle" (default) or "polygon".
+    /// Model dimension: 2 (default; the W×H face, thickness T) or 3
+    /// (tetrahedra; x width, y thickness, z height, z up).
+    #[serde(default = "default_dimension")]
+    pub dimension: usize,
+    /// "rectangle" (default, 2D), "polygon" (2D), "box" (3D) or "mesh".
     #[serde(default = "default_shape")]
     pub shape: ShapeKind,
     /// Width W (m), > 0. For a polygon, taken from its bounding box if absent.
@@ -55,13 +65,15 @@ pub struct ObjectConfig {
     /// Height H (m), > 0. For a polygon, taken from its bounding box if absent.
     #[serde(default)]
     pub height: Option<f64>,
-    /// Thickness T (m), > 0: the 2D model's h (Eq. 3.5). Required.
+    /// Thickness T (m), > 0: the 2D model's h (Eq. 3.5); the box's y extent
+    /// in 3D. Required.
     pub thickness: f64,
     /// Mass (kg), > 0; density = mass / (area · thickness). Required.
     pub mass: f64,
-    /// Rectangle divisions [nx, ny], each ≥ 1. Default [4, 4] (thesis 5.1).
-    #[serde(default = "default_mesh")]
-    pub mesh: [usize; 2],
+    /// Divisions: rectangle [nx, ny], box [nx, ny, nz], each ≥ 1.
+    /// Default [4, 4] (thesis 5.1) in 2D, [4, 2, 4] in 3D.
+    #[serde(default)]
+    pub mesh: Option<Vec<usize>>,
     /// Diagonal pattern of the rectangle's cells. Default "symmetric".
     #[serde(default)]
     pub pattern: DiagonalPattern,
@@ -84,7 +96,8 @@ pub struct ObjectConfig {
     /// "lumped" (default) or "consistent" mass matrix.
     #[serde(default)]
     pub mass_matrix: MassLumping,
-    /// "cauchy" (default).
+    /// "cauchy" (default, thesis 3.1), "green" (thesis 3.2) or
+    /// "corotational".
     #[serde(default)]
     pub strain: StrainMeasure,
     /// Gravity (m/s²) along −y, ≥ 0. Default 0 (off, as in the protocol trials).
@@ -96,8 +109,29 @@ fn default_shape() -> ShapeKind {
     ShapeKind::Rectangle
 }
 
-fn default_mesh() -> [usize; 2] {
-    [4, 4]
+fn default_dimension() -> usize {
+    2
+}
+
+impl ObjectConfig {
+    /// The two divisions [nx, ny] of a 2D rectangle (error text if not 2D).
+    pub fn divisions_2d(&self) -> Result<[usize; 2], String> {
+        match self.divisions().as_slice() {
+            [nx, ny] if *nx >= 1 && *ny >= 1 => Ok([*nx, *ny]),
+            d => Err(format!("expected [nx, ny] with each >= 1, got {d:?}")),
+        }
+    }
+
+    /// The divisions with their default for the dimension.
+    pub fn divisions(&self) -> Vec<usize> {
+        self.mesh.clone().unwrap_or_else(|| {
+            if self.dimension == 3 {
+                vec![4, 2, 4]
+            } else {
+                vec![4, 4]
+            }
+        })
+    }
 }
 
 /// `[material]`: a preset name, a preset file, or inline values.
@@ -241,8 +275,35 @@ pub fn resolve(config: TrialConfig, file: &str, base: &Path) -> Result<ResolvedT
     if let Some(h) = o.height {
         positive(file, "object.height", h, "m")?;
     }
+    if o.dimension != 2 && o.dimension != 3 {
+        return Err(field_err(
+            file,
+            "object.dimension",
+            format!("must be 2 or 3, got {}", o.dimension),
+        ));
+    }
+    let dims_ok = match (o.dimension, o.shape) {
+        (2, ShapeKind::Box) => Err("\"box\" is a 3D shape (set dimension = 3)"),
+        (3, ShapeKind::Rectangle | ShapeKind::Polygon) => Err("a 3D object is \"box\" or \"mesh\""),
+        _ => Ok(()),
+    };
+    dims_ok.map_err(|m| field_err(file, "object.shape", m.to_string()))?;
+    let div = o.divisions();
     match o.shape {
-        ShapeKind::Rectangle => {
+        ShapeKind::Rectangle | ShapeKind::Box => {
+            let want = o.dimension;
+            if div.len() != want || div.contains(&0) {
+                return Err(field_err(
+                    file,
+                    "object.mesh",
+                    format!("expected {want} divisions, each >= 1, got {div:?}"),
+                ));
+            }
+        }
+        _ => {}
+    }
+    match o.shape {
+        ShapeKind::Rectangle | ShapeKind::Box => {
             if o.width.is_none() {
                 return Err(field_err(
                     file,
@@ -255,13 +316,6 @@ pub fn resolve(config: TrialConfig, file: &str, base: &Path) -> Result<ResolvedT
                     file,
                     "object.height",
                     "missing (required for a rectangle)".into(),
-                ));
-            }
-            if o.mesh[0] == 0 || o.mesh[1] == 0 {
-                return Err(field_err(
-                    file,
-                    "object.mesh",
-                    format!("divisions must be >= 1, got {:?}", o.mesh),
                 ));
             }
         }

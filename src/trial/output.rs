@@ -42,21 +42,89 @@ pub fn build_mesh(trial: &ResolvedTrial) -> Result<Mesh<2>, TrialError> {
         message,
     };
     match o.shape {
-        ShapeKind::Rectangle => rectangle(
-            o.width.unwrap_or_default(),
-            o.height.unwrap_or_default(),
-            o.mesh[0],
-            o.mesh[1],
-            o.pattern,
-        )
-        .map_err(|e| mesh_err(e.to_string())),
+        ShapeKind::Rectangle => {
+            let d = o.divisions();
+            rectangle(
+                o.width.unwrap_or_default(),
+                o.height.unwrap_or_default(),
+                d[0],
+                d[1],
+                o.pattern,
+            )
+            .map_err(|e| mesh_err(e.to_string()))
+        }
+        ShapeKind::Box => Err(mesh_err("\"box\" is a 3D shape (set dimension = 3)".into())),
         ShapeKind::Polygon => crate::trial::polygon_mesh(trial).map_err(mesh_err),
         ShapeKind::Mesh => crate::trial::file_mesh(trial).map_err(mesh_err),
     }
 }
 
+/// Builds the 3D mesh of a trial's object (`shape = "box"` or a Gmsh file).
+pub fn build_mesh_3d(trial: &ResolvedTrial) -> Result<Mesh<3>, TrialError> {
+    let o = &trial.config.object;
+    let mesh_err = |message: String| TrialError::Mesh {
+        file: trial.file.clone(),
+        message,
+    };
+    match o.shape {
+        ShapeKind::Box => {
+            let d = o.divisions();
+            crate::mesh::box3d::box_tets(
+                o.width.unwrap_or_default(),
+                o.thickness,
+                o.height.unwrap_or_default(),
+                d[0],
+                d[1],
+                d[2],
+            )
+            .map_err(|e| mesh_err(e.to_string()))
+        }
+        ShapeKind::Mesh => {
+            let rel = o.mesh_file.clone().unwrap_or_default();
+            let (mut mesh, _) = crate::mesh::gmsh::load_msh3(trial.base.join(rel))
+                .map_err(|e| mesh_err(e.to_string()))?;
+            let (lo, hi) = mesh.bounding_box();
+            let tol = 1e-9 * (hi - lo).norm();
+            if mesh.node_set("bottom").is_empty() {
+                let b = mesh.nodes_where(2, lo[2], tol);
+                mesh.set_node_set("bottom", b);
+            }
+            if mesh.node_set("top").is_empty() {
+                let t = mesh.nodes_where(2, hi[2], tol);
+                mesh.set_node_set("top", t);
+            }
+            mesh.regions = vec![0; mesh.n_elements()];
+            Ok(mesh)
+        }
+        _ => Err(mesh_err("a 3D object is \"box\" or \"mesh\"".into())),
+    }
+}
+
+/// Builds the 3D FE model of a trial (density = mass / volume).
+pub fn build_model_3d(trial: &ResolvedTrial) -> Result<FeModel<3>, RunError> {
+    let mesh = build_mesh_3d(trial)?;
+    let density = trial.config.object.mass / mesh.measure();
+    FeModel::new(
+        mesh,
+        vec![trial.material],
+        vec![density],
+        trial.model_options,
+    )
+    .map_err(|source| RunError::Model {
+        file: trial.file.clone(),
+        source,
+    })
+}
+
 /// Builds the FE model of a trial (density = mass / (area · thickness)).
 pub fn build_model(trial: &ResolvedTrial) -> Result<FeModel<2>, RunError> {
+    if trial.config.object.dimension != 2 {
+        return Err(RunError::Trial(TrialError::Field {
+            file: trial.file.clone(),
+            field: "object.dimension".into(),
+            message: "this is a 3D trial; use the 3D runner".into(),
+        }));
+    }
     let mesh = build_mesh(trial)?;
     let area = mesh.measure();
     let o = &trial.config.object;
@@ -73,18 +141,36 @@ pub fn build_model(trial: &ResolvedTrial) -> Result<FeModel<2>, RunError> {
     })
 }
 
-/// Output of [`run_trial`].
-pub struct TrialRun {
-    pub model: FeModel<2>,
-    pub result: ProtocolResult<2>,
+/// Output of [`run_trial`] / [`run_trial_3d`].
+pub struct TrialRun<const D: usize = 2> {
+    pub model: FeModel<D>,
+    pub result: ProtocolResult<D>,
     /// Seconds spent in the simulation itself.
     pub wall_time: f64,
     pub summary: Value,
 }
 
-/// Runs a trial (no files written).
+/// Runs a 2D trial (no files written).
 pub fn run_trial(trial: &ResolvedTrial, progress: impl FnMut(f64)) -> Result<TrialRun, RunError> {
     let model = build_model(trial)?;
+    run_model(trial, model, progress)
+}
+
+/// Runs a 3D trial (no files written).
+pub fn run_trial_3d(
+    trial: &ResolvedTrial,
+    progress: impl FnMut(f64),
+) -> Result<TrialRun<3>, RunError> {
+    let model = build_model_3d(trial)?;
+    run_model(trial, model, progress)
+}
+
+/// Runs the protocol of a trial on a given model.
+pub fn run_model<const D: usize>(
+    trial: &ResolvedTrial,
+    model: FeModel<D>,
+    progress: impl FnMut(f64),
+) -> Result<TrialRun<D>, RunError> {
     let c = &trial.config;
     let start = Instant::now();
     let result = run_protocol(
@@ -109,15 +195,22 @@ pub fn run_trial(trial: &ResolvedTrial, progress: impl FnMut(f64)) -> Result<Tri
     })
 }
 
-fn summary_json(
+fn summary_json<const D: usize>(
     trial: &ResolvedTrial,
-    model: &FeModel<2>,
-    r: &ProtocolResult<2>,
+    model: &FeModel<D>,
+    r: &ProtocolResult<D>,
     wall: f64,
 ) -> Value {
     let c = &trial.config;
     let m = &trial.material;
     let (lo, hi) = model.mesh.bounding_box();
+    let dim = D;
+    let height = hi[D - 1] - lo[D - 1];
+    let thickness = if D == 3 {
+        hi[1] - lo[1]
+    } else {
+        c.object.thickness
+    };
     let dt = match c.integrator.dt {
         Some(dt) => json!(dt),
         None => Value::Null,
@@ -126,7 +219,7 @@ fn summary_json(
         "name": c.name,
         "description": c.description,
         "file": trial.file,
-        "dimension": 2,
+        "dimension": dim,
         "strain": c.object.strain,
         "plane": c.object.plane,
         "material": {
@@ -140,8 +233,8 @@ fn summary_json(
         "object": {
             "shape": c.object.shape,
             "width": hi[0] - lo[0],
-            "height": hi[1] - lo[1],
-            "thickness": c.object.thickness,
+            "height": height,
+            "thickness": thickness,
             "mass": c.object.mass,
             "area": model.mesh.measure(),
             "density": model.densities[0],
@@ -164,7 +257,7 @@ fn summary_json(
         "mesh": {
             "nodes": model.mesh.n_nodes(),
             "elements": model.mesh.n_elements(),
-            "divisions": if c.object.shape == ShapeKind::Rectangle { json!(c.object.mesh) } else { Value::Null },
+            "divisions": if matches!(c.object.shape, ShapeKind::Rectangle | ShapeKind::Box) { json!(c.object.divisions()) } else { Value::Null },
         },
         "integrator": {
             "name": c.integrator.name,
@@ -207,15 +300,17 @@ pub fn write_atomic(dir: &Path, name: &str, bytes: &[u8]) -> Result<PathBuf, Run
     Ok(path)
 }
 
-fn positions_json(p: &[nalgebra::SVector<f64, 2>]) -> Value {
-    Value::Array(p.iter().map(|q| json!([q[0], q[1]])).collect())
+fn positions_json<const D: usize>(p: &[nalgebra::SVector<f64, D>]) -> Value {
+    Value::Array(p.iter().map(|q| json!(q.as_slice())).collect())
 }
 
-/// Writes every output of a run into `dir` (created if missing).
-pub fn write_outputs(
+/// Writes every output of a run into `dir` (created if missing): the JSON
+/// and CSV files, the pictures, and a VTK series `shapes.pvd` +
+/// `shapes/<name>.vtu` (displacement point data) for ParaView.
+pub fn write_outputs<const D: usize>(
     dir: &Path,
     trial: &ResolvedTrial,
-    run: &TrialRun,
+    run: &TrialRun<D>,
 ) -> Result<Vec<PathBuf>, RunError> {
     std::fs::create_dir_all(dir).map_err(|e| RunError::Write {
         path: dir.display().to_string(),
@@ -257,6 +352,28 @@ pub fn write_outputs(
         "shapes.json",
         &pretty(&Value::Object(shapes)),
     )?);
+
+    let vtk_dir = dir.join("shapes");
+    let verr = |e: crate::output::vtk::VtkError| RunError::Write {
+        path: vtk_dir.display().to_string(),
+        message: e.to_string(),
+    };
+    std::fs::create_dir_all(&vtk_dir).map_err(|e| RunError::Write {
+        path: vtk_dir.display().to_string(),
+        message: e.to_string(),
+    })?;
+    let mut series = Vec::new();
+    for (name, t, pos) in &r.shapes {
+        let file = format!("{}.vtu", name.replace(['=', ' ', '/'], "_"));
+        let path = vtk_dir.join(&file);
+        crate::output::vtk::write_vtu(&path, mesh, Some(pos), &[], &[]).map_err(verr)?;
+        series.push((*t, PathBuf::from("shapes").join(file)));
+        written.push(path);
+    }
+    series.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let pvd = dir.join("shapes.pvd");
+    crate::output::vtk::write_pvd(&pvd, &series).map_err(verr)?;
+    written.push(pvd);
 
     written.extend(crate::trial::plots::write_trial_plots(dir, trial, run)?);
     Ok(written)

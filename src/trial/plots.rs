@@ -7,11 +7,12 @@ use super::output::{RunError, TrialRun};
 use crate::output::plot::{write_force_plot, write_shapes_plot};
 use std::path::{Path, PathBuf};
 
-/// Writes `forces.svg` and `shapes.svg` into `dir`.
-pub fn write_trial_plots(
+/// Writes `forces.svg` and, for 2D objects, `shapes.svg` into `dir` (3D
+/// shapes go to the VTK series).
+pub fn write_trial_plots<const D: usize>(
     dir: &Path,
     trial: &ResolvedTrial,
-    run: &TrialRun,
+    run: &TrialRun<D>,
 ) -> Result<Vec<PathBuf>, RunError> {
     let p = &trial.config.protocol;
     let r = &run.result;
@@ -40,6 +41,9 @@ pub fn write_trial_plots(
         ),
     )
     .map_err(|e| perr(&forces, e))?;
+    if D != 2 {
+        return Ok(vec![forces]);
+    }
     let tris: Vec<[usize; 3]> = run
         .model
         .mesh
