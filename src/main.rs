@@ -101,6 +101,14 @@ enum Command {
         #[arg(long, default_value = "out/scene")]
         out: PathBuf,
     },
+    /// Run a strain-measure study (push-and-roll, displacement or force sweep; config/trials3d/).
+    Study {
+        /// Study file.
+        file: PathBuf,
+        /// Output folder (created if missing).
+        #[arg(long, default_value = "out/study")]
+        out: PathBuf,
+    },
     /// Print speed figures of the reference trials.
     Bench {
         /// Trial file to time (default: the shipped sweets material 1 dual-moduli trial).
@@ -121,6 +129,10 @@ enum Command {
         /// Skip the contact-scene timings.
         #[arg(long)]
         no_contact: bool,
+        /// Also time the 3D sweets slab (12x4x18 cells, 5184 tetrahedra) with
+        /// the Cauchy, co-rotational and Green strain (about 1.5 min).
+        #[arg(long)]
+        fem3d: bool,
     },
 }
 
@@ -441,6 +453,44 @@ fn cmd_scene(file: PathBuf, out: PathBuf) -> Result<()> {
     Ok(())
 }
 
+fn bench_fem3d() -> Result<()> {
+    use rheograsp::fem::scenes::bench_3d_slab;
+    use rheograsp::fem::StrainMeasure;
+    println!("3D sweets material 1 slab, full protocol (250.93 s simulated), one thread:");
+    println!(
+        "{:>14} {:>6} {:>7} {:>7} {:>10} {:>12} {:>12} {:>14}",
+        "strain",
+        "tets",
+        "nodes",
+        "steps",
+        "wall [s]",
+        "x real time",
+        "peak F [N]",
+        "peak RSS [MB]"
+    );
+    for strain in [
+        StrainMeasure::Cauchy,
+        StrainMeasure::Corotational,
+        StrainMeasure::Green,
+    ] {
+        let b = bench_3d_slab(strain, [12, 4, 18], None)?;
+        println!(
+            "{:>14} {:>6} {:>7} {:>7} {:>10.2} {:>12.1} {:>12.4} {:>14}",
+            strain.name(),
+            b.tetrahedra,
+            b.nodes,
+            b.steps,
+            b.wall,
+            b.realtime_factor,
+            b.peak_bottom_force,
+            b.peak_rss_kib
+                .map(|k| format!("{:.0}", k as f64 / 1024.0))
+                .unwrap_or_else(|| "n/a".into())
+        );
+    }
+    Ok(())
+}
+
 fn bench_contact() -> Result<()> {
     let local = PathBuf::from("config/scenes");
     let dir = if local.exists() {
@@ -507,8 +557,12 @@ fn run(cli: Cli) -> Result<()> {
             integrator,
             no_estimate,
             no_contact,
+            fem3d,
         } => {
             cmd_bench(trial, meshes, repeat, integrator)?;
+            if fem3d {
+                bench_fem3d()?;
+            }
             if !no_estimate {
                 bench_estimate()?;
             }
@@ -518,6 +572,15 @@ fn run(cli: Cli) -> Result<()> {
             Ok(())
         }
         Command::Scene { file, out } => cmd_scene(file, out),
+        Command::Study { file, out } => {
+            let (summary, written) = rheograsp::trial::study::run_study_file(&file, &out)?;
+            println!("{}", serde_json::to_string_pretty(&summary)?);
+            println!("wrote:");
+            for p in written {
+                println!("  {}", p.display());
+            }
+            Ok(())
+        }
     }
 }
 

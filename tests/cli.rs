@@ -339,3 +339,62 @@ fn synth_then_estimate_recovers_the_preset() {
         "{err}"
     );
 }
+
+#[test]
+fn three_d_trial_and_study_run() {
+    let d = tempfile::tempdir().unwrap();
+    let t = GOOD
+        .replace(
+            "[object]\n",
+            "[object]\ndimension = 3\nshape = \"box\"\nstrain = \"corotational\"\n",
+        )
+        .replace("mesh = [3, 3]", "mesh = [2, 1, 2]");
+    let (code, _, err) = run_trial(d.path(), &t);
+    assert_eq!(code, 0, "{err}");
+    let out = d.path().join("out");
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["dimension"], 3);
+    assert_eq!(s["strain"], "corotational");
+    assert!((s["object"]["thickness"].as_f64().unwrap() - 0.011).abs() < 1e-12);
+    let mesh: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("mesh.json")).unwrap()).unwrap();
+    assert_eq!(mesh["nodes"].as_array().unwrap().len(), 3 * 2 * 3);
+    assert_eq!(mesh["nodes"][0].as_array().unwrap().len(), 3);
+    assert_eq!(mesh["elements"].as_array().unwrap().len(), 4 * 6);
+    assert_eq!(mesh["elements"][0].as_array().unwrap().len(), 4);
+    let pvd = std::fs::read_to_string(out.join("shapes.pvd")).unwrap();
+    assert_eq!(pvd.matches("<DataSet").count(), 4); // initial, t=4, held, final
+    let vtu = std::fs::read_to_string(out.join("shapes/held.vtu")).unwrap();
+    assert!(
+        vtu.contains("NumberOfPoints=\"18\"") && vtu.contains("NumberOfCells=\"24\""),
+        "{vtu}"
+    );
+    // a 2D-only shape in a 3D trial is named
+    expect_error(
+        &t.replace("shape = \"box\"", "shape = \"rectangle\""),
+        &["object.shape"],
+    );
+    expect_error(
+        &t.replace("mesh = [2, 1, 2]", "mesh = [2, 2]"),
+        &["object.mesh", "3 divisions"],
+    );
+
+    let study = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/trials3d/sweep-force.toml");
+    let out = bin()
+        .args([
+            "study",
+            study.to_str().unwrap(),
+            "--out",
+            d.path().join("study").to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let csv = std::fs::read_to_string(d.path().join("study/sweep.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 2 * 4);
+}

@@ -4,6 +4,7 @@
 pub mod config;
 pub mod output;
 pub mod protocol;
+pub mod study;
 
 pub use config::{load_trial, ResolvedTrial, TrialConfig, TrialError};
 pub use protocol::{run_protocol, ProtocolResult, ProtocolSpec, PushMode};
