@@ -378,9 +378,13 @@ fn dual_moduli_reproduce_force_and_final_shape_where_one_set_cannot() {
     )
     .unwrap();
     let e = dual.estimate;
+    // the final shape fixes one combination of (c1_unload, c2_unload) only
+    // (it is one scalar times the held-shape field), so the individual signs
+    // of α are not determined by the data; the unloading viscosity as a
+    // whole must drop (more residual than the loading set would leave)
     assert!(
-        e.alpha1 > 0.0 && e.alpha2 > 0.0,
-        "c_unload < c_load expected: {e:?}"
+        e.alpha1 + e.alpha2 > 0.0,
+        "Σc_unload < Σc_load expected: {e:?}"
     );
     let rd = run_with(e.material());
     assert!(

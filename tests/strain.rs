@@ -1,3 +1,4 @@
+#![allow(clippy::needless_range_loop)]
 //! Strain measures (Cauchy, Green, co-rotational), 2D and 3D: rigid rotation,
 //! patch test, energy gradient, tangent, small-strain limit.
 
