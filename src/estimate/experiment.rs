@@ -8,7 +8,6 @@
 
 use crate::trial::protocol::{ProtocolSpec, PushMode};
 use serde::{Deserialize, Serialize};
-use std::io::Write;
 use std::path::{Path, PathBuf};
 
 /// Problems with an experiment folder.
@@ -503,19 +502,9 @@ pub(crate) fn write_atomic(
     bytes: &[u8],
 ) -> Result<PathBuf, ExperimentError> {
     let path = dir.join(name);
-    let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
-    let werr = |e: std::io::Error| ExperimentError::Write {
+    crate::output::atomic::write_file_atomic(&path, bytes).map_err(|e| ExperimentError::Write {
         path: path.display().to_string(),
         message: e.to_string(),
-    };
-    {
-        let mut f = std::fs::File::create(&tmp).map_err(werr)?;
-        f.write_all(bytes).map_err(werr)?;
-        f.sync_all().map_err(werr)?;
-    }
-    std::fs::rename(&tmp, &path).map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        werr(e)
     })?;
     Ok(path)
 }

@@ -1,4 +1,5 @@
 //! Output writers: plots, VTK.
 
+pub mod atomic;
 pub mod plot;
 pub mod vtk;

@@ -421,34 +421,14 @@ fn escape(text: &str) -> String {
 /// Writes `bytes` to a temporary file next to `path`, then renames it over
 /// `path`, so `path` is either the old file or the complete new one.
 fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), VtkError> {
-    let io = |source| VtkError::Io {
+    if path.file_name().is_none() {
+        return Err(VtkError::Invalid {
+            path: path.to_path_buf(),
+            message: "output path has no file name".into(),
+        });
+    }
+    super::atomic::write_file_atomic(path, bytes).map_err(|source| VtkError::Io {
         path: path.to_path_buf(),
         source,
-    };
-    let file_name = path.file_name().ok_or_else(|| VtkError::Invalid {
-        path: path.to_path_buf(),
-        message: "output path has no file name".into(),
-    })?;
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    let mut tmp_name = std::ffi::OsString::from(".");
-    tmp_name.push(file_name);
-    static COUNTER: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
-    let n = COUNTER.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-    tmp_name.push(format!(".{}-{n}.tmp", std::process::id()));
-    let tmp = dir.join(tmp_name);
-    let result = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-        drop(f);
-        std::fs::rename(&tmp, path)
-    })();
-    if let Err(e) = result {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(io(e));
-    }
-    Ok(())
+    })
 }

@@ -9,7 +9,6 @@ use crate::fem::FeModel;
 use crate::mesh::structured::rectangle;
 use crate::mesh::Mesh;
 use serde_json::{json, Value};
-use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -280,22 +279,13 @@ fn summary_json<const D: usize>(
     })
 }
 
-/// Writes `bytes` to `dir/name` atomically (temp file + rename).
+/// Writes `bytes` to `dir/name` atomically (temp file + rename, see
+/// [`crate::output::atomic`]).
 pub fn write_atomic(dir: &Path, name: &str, bytes: &[u8]) -> Result<PathBuf, RunError> {
     let path = dir.join(name);
-    let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
-    let werr = |e: std::io::Error| RunError::Write {
+    crate::output::atomic::write_file_atomic(&path, bytes).map_err(|e| RunError::Write {
         path: path.display().to_string(),
         message: e.to_string(),
-    };
-    {
-        let mut f = std::fs::File::create(&tmp).map_err(werr)?;
-        f.write_all(bytes).map_err(werr)?;
-        f.sync_all().map_err(werr)?;
-    }
-    std::fs::rename(&tmp, &path).map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        werr(e)
     })?;
     Ok(path)
 }
