@@ -26,7 +26,6 @@
 use crate::mesh::Mesh;
 use nalgebra::{SVector, Vector2, Vector3};
 use std::fmt::Write as _;
-use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
 /// VTK cell type of a linear triangle.
