@@ -22,3 +22,6 @@ pub use instrument::{
 };
 pub use layers::{layered_rectangle, Layer, LayerError, LayerMode, LayeredObject};
 pub use remesh::{remesh_with_points, RemeshError, RemeshMode, RemeshOptions, Remeshed};
+
+pub mod geometry3d;
+pub mod instrument3d;

@@ -14,3 +14,4 @@ pub use output::{
     SceneRun,
 };
 pub use run::{run_scene, Contact, RemeshEvent, RunError, SceneResult, Snapshot};
+pub mod run3d;

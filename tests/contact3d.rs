@@ -1,0 +1,504 @@
+//! 3D contact: signed-volume test, instruments, scene driver.
+
+use nalgebra::{Matrix3, Vector3};
+use rheograsp::contact::geometry3d::{closest_on_triangle, point_in_tetrahedron, signed_volume};
+use rheograsp::contact::instrument3d::{Instrument3, Path3, ShapeKind3, ShapeSpec3, Waypoint3};
+use rheograsp::fem::{FeModel, ModelOptions};
+use rheograsp::material::MaterialPresets;
+use rheograsp::mesh::box3d::box_tets;
+use rheograsp::scene::run3d::{
+    is_scene3d_file, load_scene3d, run_scene3d, run_scene3d_file, write_scene3d_outputs,
+    Scene3dSettings, Scene3dSetup,
+};
+use rheograsp::trial::protocol::{
+    run_protocol, IntegratorKind, IntegratorSettings, ProtocolSpec, PushMode,
+};
+
+/// Deterministic pseudo-random numbers in [-1, 1).
+struct Lcg(u64);
+impl Lcg {
+    fn next(&mut self) -> f64 {
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((self.0 >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+    }
+    fn v(&mut self, s: f64) -> Vector3<f64> {
+        Vector3::new(self.next() * s, self.next() * s, self.next() * s)
+    }
+}
+
+fn wp(t: f64, p: [f64; 3]) -> Waypoint3 {
+    Waypoint3 { t, p, r: [0.0; 3] }
+}
+
+fn boxed(name: &str, size: [f64; 3], path: Vec<Waypoint3>) -> Instrument3 {
+    let spec = ShapeSpec3 {
+        shape: ShapeKind3::Box,
+        size: Some(size),
+        radius: None,
+        points: None,
+        segments: 24,
+    };
+    Instrument3::new(name, spec, Path3::new(name, path).unwrap(), None).unwrap()
+}
+
+#[test]
+fn signed_volume_and_tetrahedron_test_match_barycentric() {
+    let a = Vector3::new(0.0, 0.0, 0.0);
+    let b = Vector3::new(1.0, 0.0, 0.0);
+    let c = Vector3::new(0.0, 1.0, 0.0);
+    let d = Vector3::new(0.0, 0.0, 1.0);
+    assert!((signed_volume(&a, &b, &c, &d) - 1.0 / 6.0).abs() < 1e-15);
+    assert!((signed_volume(&a, &c, &b, &d) + 1.0 / 6.0).abs() < 1e-15);
+    let mut rng = Lcg(7);
+    let (mut ins, mut outs) = (0, 0);
+    for _ in 0..2000 {
+        let t = [rng.v(1.0), rng.v(1.0), rng.v(1.0), rng.v(1.0)];
+        let p = rng.v(1.0);
+        // independent: barycentric coordinates from a 3x3 solve
+        let m = Matrix3::from_columns(&[t[1] - t[0], t[2] - t[0], t[3] - t[0]]);
+        let Some(inv) = m.try_inverse() else { continue };
+        let l = inv * (p - t[0]);
+        let bary = [1.0 - l.sum(), l.x, l.y, l.z];
+        let inside = bary.iter().all(|&w| w >= 0.0);
+        if bary.iter().any(|w| w.abs() < 1e-9) {
+            continue;
+        }
+        // both orientations
+        assert_eq!(
+            point_in_tetrahedron(&p, &t[0], &t[1], &t[2], &t[3], 0.0),
+            inside
+        );
+        assert_eq!(
+            point_in_tetrahedron(&p, &t[0], &t[2], &t[1], &t[3], 0.0),
+            inside
+        );
+        if inside {
+            ins += 1
+        } else {
+            outs += 1
+        }
+    }
+    assert!(ins > 20 && outs > 200);
+}
+
+#[test]
+fn closest_on_triangle_is_the_minimum() {
+    let mut rng = Lcg(3);
+    for _ in 0..200 {
+        let (a, b, c, p) = (rng.v(1.0), rng.v(1.0), rng.v(1.0), rng.v(2.0));
+        let q = closest_on_triangle(&p, &a, &b, &c);
+        let dq = (q - p).norm();
+        // brute force over a barycentric grid
+        let n = 60;
+        let mut best = f64::INFINITY;
+        for i in 0..=n {
+            for j in 0..=(n - i) {
+                let (s, t) = (i as f64 / n as f64, j as f64 / n as f64);
+                let x = a + (b - a) * s + (c - a) * t;
+                best = best.min((x - p).norm());
+            }
+        }
+        assert!(dq <= best + 1e-12, "{dq} > {best}");
+        assert!(dq >= best - 0.05 * (b - a).norm().max((c - a).norm()));
+    }
+}
+
+fn shapes() -> Vec<Instrument3> {
+    let st = Path3::new("s", vec![wp(0.0, [0.0; 3])]).unwrap();
+    let mk = |shape, size, radius, points| ShapeSpec3 {
+        shape,
+        size,
+        radius,
+        points,
+        segments: 16,
+    };
+    vec![
+        Instrument3::new(
+            "box",
+            mk(ShapeKind3::Box, Some([0.3, 0.2, 0.1]), None, None),
+            st.clone(),
+            None,
+        )
+        .unwrap(),
+        Instrument3::new(
+            "ball",
+            mk(ShapeKind3::Ball, None, Some(0.15), None),
+            st.clone(),
+            None,
+        )
+        .unwrap(),
+        Instrument3::new(
+            "hull",
+            mk(
+                ShapeKind3::Hull,
+                None,
+                None,
+                Some(vec![
+                    [0.0, 0.0, 0.0],
+                    [0.2, 0.0, 0.0],
+                    [0.0, 0.2, 0.0],
+                    [0.0, 0.0, 0.2],
+                    [0.05, 0.05, 0.05], // interior, dropped by the hull
+                    [0.15, 0.15, 0.1],
+                ]),
+            ),
+            st,
+            None,
+        )
+        .unwrap(),
+    ]
+}
+
+#[test]
+fn signed_volume_inside_test_agrees_with_parry_and_projection() {
+    let mut rng = Lcg(11);
+    for inst in shapes() {
+        let mut n_in = 0;
+        for _ in 0..3000 {
+            let q = rng.v(0.2);
+            let ours = inst.contains_local(&q, 0.0);
+            let parry = inst.contains_local_parry(&q);
+            let (pb, _) = inst.project_local(&q);
+            let dist = (pb - q).norm();
+            if dist < 1e-9 {
+                continue; // on the boundary: either answer is fine
+            }
+            assert_eq!(ours, parry, "{} at {q:?}", inst.name);
+            if ours {
+                n_in += 1;
+            } else {
+                // outside: parry's projection is the nearest boundary point
+                let pp = inst.project_local_parry(&q);
+                assert!((pp - pb).norm() < 1e-9, "{}: {pp:?} vs {pb:?}", inst.name);
+            }
+        }
+        assert!(n_in > 50, "{}: {n_in}", inst.name);
+    }
+    // box: nearest-face distance in closed form for inside points
+    let bx = &shapes()[0];
+    let h = [0.15, 0.1, 0.05];
+    for _ in 0..500 {
+        let q = Vector3::new(rng.next() * 0.15, rng.next() * 0.1, rng.next() * 0.05);
+        let d = (0..3)
+            .map(|k| h[k] - q[k].abs())
+            .fold(f64::INFINITY, f64::min);
+        let (pb, n) = bx.project_local(&q);
+        assert!(((pb - q).norm() - d).abs() < 1e-12);
+        assert!((n.norm() - 1.0).abs() < 1e-12 && n.dot(&(pb - q)) > -1e-15);
+    }
+}
+
+#[test]
+fn non_increasing_path_times_are_rejected() {
+    assert!(Path3::new(
+        "a",
+        vec![wp(0.0, [0.0; 3]), wp(1.0, [0.0; 3]), wp(1.0, [1.0; 3])]
+    )
+    .is_err());
+    let e = Path3::new("a", vec![wp(1.0, [0.0; 3]), wp(0.5, [0.0; 3])]).unwrap_err();
+    assert!(e.to_string().contains("path.waypoints[1]"), "{e}");
+    assert!(Path3::new("a", vec![]).is_err());
+    assert!(Path3::new("a", vec![wp(0.0, [f64::NAN, 0.0, 0.0])]).is_err());
+    // through a scene file
+    let dir = tempfile::tempdir().unwrap();
+    let f = dir.path().join("bad.toml");
+    std::fs::write(
+        &f,
+        r#"dimension = 3
+name = "bad"
+[object]
+width = 0.02
+thickness = 0.01
+height = 0.02
+mesh = [2, 1, 2]
+[material]
+preset = "sweets-1-dual"
+[[instruments]]
+name = "p"
+shape = "box"
+size = [0.04, 0.04, 0.01]
+path = { waypoints = [[0.0, 0.01, 0.005, 0.025], [2.0, 0.01, 0.005, 0.02], [1.0, 0.01, 0.005, 0.02]] }
+[scene]
+duration = 3.0
+"#,
+    )
+    .unwrap();
+    assert!(is_scene3d_file(&f).unwrap());
+    let e = load_scene3d(&f).unwrap_err().to_string();
+    assert!(
+        e.contains("bad.toml") && e.contains("path.waypoints[2]"),
+        "{e}"
+    );
+}
+
+#[test]
+fn path_motion_rates() {
+    // translation + rotation about z: rates against the analytic ones
+    let p = Path3::new(
+        "r",
+        vec![
+            Waypoint3 {
+                t: 0.0,
+                p: [0.0; 3],
+                r: [0.0; 3],
+            },
+            Waypoint3 {
+                t: 2.0,
+                p: [0.2, 0.0, -0.1],
+                r: [0.0, 0.0, 1.0],
+            },
+        ],
+    )
+    .unwrap();
+    let q = Vector3::new(0.1, 0.0, 0.0);
+    let t = 0.7;
+    let [x, v, a] = p.point_motion(&q, t);
+    let th = 0.5 * t;
+    let (s, c) = th.sin_cos();
+    assert!((x - Vector3::new(0.1 * t + 0.1 * c, 0.1 * s, -0.05 * t)).norm() < 1e-12);
+    assert!((v - Vector3::new(0.1 - 0.05 * s, 0.05 * c, -0.05)).norm() < 1e-7);
+    assert!((a - Vector3::new(-0.025 * c, -0.025 * s, 0.0)).norm() < 1e-3);
+    assert!(p.point_motion(&q, 3.0)[1].norm() == 0.0);
+}
+
+fn slab(nx: usize, ny: usize, nz: usize) -> FeModel<3> {
+    let mesh = box_tets(0.02, 0.01, 0.02, nx, ny, nz).unwrap();
+    let p = MaterialPresets::shipped()
+        .get("sweets-1-dual")
+        .unwrap()
+        .params;
+    FeModel::new(mesh, vec![p], vec![1200.0], ModelOptions::default()).unwrap()
+}
+
+#[test]
+fn flat_box_push_reproduces_constrained_top_protocol() {
+    let model = slab(2, 1, 2);
+    let (v, tp, th, dt) = (0.001, 2.0, 2.0, 0.1);
+    let spec = ProtocolSpec {
+        push: PushMode::Top,
+        push_width: None,
+        velocity: v,
+        displacement: None,
+        t_push: tp,
+        t_hold: th,
+        t_recover: 1.0,
+    };
+    let integ = IntegratorSettings {
+        name: IntegratorKind::Implicit,
+        dt: Some(dt),
+        dt_min: dt,
+        omega: 2000.0,
+    };
+    let pr = run_protocol(&model, &spec, &integ, dt, &[], |_| {}).unwrap();
+    // box 3x larger than the slab in x, y; its bottom face on the top at t = 0
+    let c = [0.01, 0.005, 0.02 + 0.005];
+    let inst = boxed(
+        "pusher",
+        [0.06, 0.03, 0.01],
+        vec![
+            wp(0.0, c),
+            wp(tp, [c[0], c[1], c[2] - v * tp]),
+            wp(tp + th, [c[0], c[1], c[2] - v * tp]),
+            wp(tp + th + 0.5, [c[0], c[1], c[2] + 0.005]),
+        ],
+    );
+    let settings = Scene3dSettings {
+        duration: tp + th + 1.0,
+        dt: Some(dt),
+        dt_min: dt,
+        ..Default::default()
+    };
+    let setup = Scene3dSetup::new(model.clone(), vec![inst], settings, dt);
+    let r = run_scene3d(&setup, |_| {}).unwrap();
+    let peak = pr.peak_bottom_force;
+    assert!(peak > 0.0);
+    let mut compared = 0;
+    for (k, &t) in r.t.iter().enumerate() {
+        if t > tp + th + 1e-9 {
+            break;
+        }
+        let j = pr.t.iter().position(|&s| (s - t).abs() < 1e-9).unwrap();
+        let fz = -r.instrument_forces[k][0][2];
+        assert!(
+            (r.bottom_force[k] - pr.bottom_force[j]).abs() <= 0.01 * peak,
+            "t={t}: {} vs {}",
+            r.bottom_force[k],
+            pr.bottom_force[j]
+        );
+        assert!(
+            (fz - pr.pusher_force[j]).abs() <= 0.01 * peak,
+            "t={t}: {fz} vs {}",
+            pr.pusher_force[j]
+        );
+        // all top nodes in contact after the first step
+        if t > 0.0 {
+            assert_eq!(r.contact_counts[k][0], model.mesh.node_set("top").len());
+        }
+        compared += 1;
+    }
+    assert!(compared >= 40);
+    // onset in the first step; released while retracting; kappa once
+    assert!(r.onset[0].unwrap() <= dt + 1e-12);
+    let loss = r.loss[0].unwrap();
+    assert!(
+        loss > tp + th && loss <= tp + th + 0.5 + 1e-9,
+        "loss {loss}"
+    );
+    assert_eq!(r.kappa_switches, 1);
+    assert!((r.kappa_switch.unwrap() - loss).abs() < 1e-12);
+    assert_eq!(*r.contact_counts.last().unwrap(), vec![0]);
+    assert!(r.max_penetration < 1e-12, "{}", r.max_penetration);
+}
+
+fn ball_setup(offset: Vector3<f64>) -> Scene3dSetup {
+    // ball of radius 6 mm, 1 mm above the top centre, down 1 mm/s for 3 s
+    // (2 mm deep), hold 1 s, up 4 mm/s for 1 s, 1 s more
+    let model = slab(8, 4, 2);
+    let r = 0.006;
+    let c = Vector3::new(0.01, 0.005, 0.02 + r + 0.001) + offset;
+    let pts = |z: f64| [c.x, c.y, z];
+    let spec = ShapeSpec3 {
+        shape: ShapeKind3::Ball,
+        size: None,
+        radius: Some(r),
+        points: None,
+        segments: 16,
+    };
+    let spec = if offset == Vector3::zeros() {
+        spec
+    } else {
+        // same solid as a hull of shifted points (reference point moved by offset)
+        let b = Instrument3::new(
+            "b",
+            spec,
+            Path3::new("b", vec![wp(0.0, [0.0; 3])]).unwrap(),
+            None,
+        )
+        .unwrap();
+        ShapeSpec3 {
+            shape: ShapeKind3::Hull,
+            size: None,
+            radius: None,
+            points: Some(b.vertices.iter().map(|q| (q - offset).into()).collect()),
+            segments: 16,
+        }
+    };
+    let path = Path3::new(
+        "ball",
+        vec![
+            wp(0.0, pts(c.z)),
+            wp(3.0, pts(c.z - 0.003)),
+            wp(4.0, pts(c.z - 0.003)),
+            wp(5.0, pts(c.z + 0.001)),
+        ],
+    )
+    .unwrap();
+    let inst = Instrument3::new("ball", spec, path, None).unwrap();
+    let settings = Scene3dSettings {
+        duration: 6.0,
+        dt: Some(0.05),
+        ..Default::default()
+    };
+    Scene3dSetup::new(model, vec![inst], settings, 0.05)
+}
+
+#[test]
+fn ball_onset_penetration_release_kappa_and_torque() {
+    let setup = ball_setup(Vector3::zeros());
+    let r = run_scene3d(&setup, |_| {}).unwrap();
+    // the pole reaches the top-centre node at t* = 1 s
+    let on = r.onset[0].unwrap();
+    assert!(on >= 1.0 - 1e-9 && on <= 1.0 + 0.05 + 1e-9, "onset {on}");
+    let centre = setup
+        .model
+        .mesh
+        .node_set("top")
+        .iter()
+        .copied()
+        .find(|&n| (setup.model.mesh.nodes[n] - Vector3::new(0.01, 0.005, 0.02)).norm() < 1e-12)
+        .unwrap();
+    let first = r.events.iter().find(|e| e.3).unwrap();
+    assert_eq!(first.1, centre);
+    // stated tolerance: no node deeper than 1 µm (0.05 % of the 2 mm indentation)
+    assert!(r.max_penetration < 1e-6, "{}", r.max_penetration);
+    let peak = r
+        .instrument_forces
+        .iter()
+        .map(|f| -f[0][2])
+        .fold(0.0, f64::max);
+    assert!(peak > 0.0);
+    // more than one node touched at depth
+    assert!(r.contact_counts.iter().map(|c| c[0]).max().unwrap() > 1);
+    let loss = r.loss[0].unwrap();
+    assert!(loss > 4.0 && loss <= 5.0 + 1e-9, "loss {loss}");
+    assert_eq!(r.kappa_switches, 1);
+    assert!((r.kappa_switch.unwrap() - loss).abs() < 1e-12);
+    assert_eq!(r.final_state.kappa, rheograsp::material::Kappa::Unloading);
+    // quasi-static balance: instrument force + bottom reaction ≈ 0 (z)
+    for (k, f) in r.instrument_forces.iter().enumerate() {
+        assert!(
+            (f[0][2] + r.bottom_force[k]).abs() <= 2e-3 * peak,
+            "t={}",
+            r.t[k]
+        );
+    }
+    // torque about a shifted reference point: M' = M - a x F
+    let a = Vector3::new(0.003, -0.002, 0.004);
+    let r2 = run_scene3d(&ball_setup(a), |_| {}).unwrap();
+    assert_eq!(r2.t.len(), r.t.len());
+    let mut checked = 0;
+    for (f1, f2) in r.instrument_forces.iter().zip(&r2.instrument_forces) {
+        let (f1, f2) = (f1[0], f2[0]);
+        let fv = Vector3::new(f1[0], f1[1], f1[2]);
+        let m1 = Vector3::new(f1[3], f1[4], f1[5]);
+        let m2 = Vector3::new(f2[3], f2[4], f2[5]);
+        assert!((Vector3::new(f2[0], f2[1], f2[2]) - fv).norm() <= 1e-6 * peak);
+        assert!((m2 - (m1 - a.cross(&fv))).norm() <= 1e-6 * peak * 0.01);
+        if fv.norm() > 0.1 * peak {
+            checked += 1;
+        }
+    }
+    assert!(checked > 10);
+}
+
+#[test]
+fn shipped_scenes_load_and_one_runs_with_outputs() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("config/scenes3d");
+    let mut n = 0;
+    for e in std::fs::read_dir(&dir).unwrap() {
+        let p = e.unwrap().path();
+        if p.extension().is_some_and(|x| x == "toml") {
+            assert!(is_scene3d_file(&p).unwrap(), "{}", p.display());
+            load_scene3d(&p).unwrap();
+            n += 1;
+        }
+    }
+    assert!(n >= 2);
+    let run = run_scene3d_file(&dir.join("ball-press-slab.toml")).unwrap();
+    assert!(run.result.onset[0].is_some());
+    let out = tempfile::tempdir().unwrap();
+    let files = write_scene3d_outputs(out.path(), &run).unwrap();
+    for f in [
+        "summary.json",
+        "forces.csv",
+        "instruments.csv",
+        "object.pvd",
+    ] {
+        assert!(files.iter().any(|p| p.ends_with(f)), "{f}");
+    }
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.path().join("summary.json")).unwrap())
+            .unwrap();
+    assert_eq!(s["dimension"], 3);
+    // 2D scene files are not 3D
+    let two = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("config/scenes");
+    let first2d = std::fs::read_dir(two)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .find(|p| p.extension().is_some_and(|x| x == "toml"))
+        .unwrap();
+    assert!(!is_scene3d_file(&first2d).unwrap());
+}
