@@ -340,6 +340,17 @@ fn flat_box_push_reproduces_constrained_top_protocol() {
         compared += 1;
     }
     assert!(compared >= 40);
+    eprintln!(
+        "flat push: peak {peak} N, worst |dF_bottom| / peak = {:.2e}",
+        r.t.iter()
+            .zip(&r.bottom_force)
+            .filter(|(t, _)| **t <= tp + th + 1e-9)
+            .map(|(t, f)| {
+                let j = pr.t.iter().position(|&s| (s - t).abs() < 1e-9).unwrap();
+                (f - pr.bottom_force[j]).abs() / peak
+            })
+            .fold(0.0, f64::max)
+    );
     // onset in the first step; released while retracting; kappa once
     assert!(r.onset[0].unwrap() <= dt + 1e-12);
     let loss = r.loss[0].unwrap();
@@ -411,7 +422,7 @@ fn ball_onset_penetration_release_kappa_and_torque() {
     let r = run_scene3d(&setup, |_| {}).unwrap();
     // the pole reaches the top-centre node at t* = 1 s
     let on = r.onset[0].unwrap();
-    assert!(on >= 1.0 - 1e-9 && on <= 1.0 + 0.05 + 1e-9, "onset {on}");
+    assert!((1.0 - 1e-9..=1.0 + 0.05 + 1e-9).contains(&on), "onset {on}");
     let centre = setup
         .model
         .mesh
@@ -433,6 +444,11 @@ fn ball_onset_penetration_release_kappa_and_torque() {
     // more than one node touched at depth
     assert!(r.contact_counts.iter().map(|c| c[0]).max().unwrap() > 1);
     let loss = r.loss[0].unwrap();
+    eprintln!(
+        "ball: onset {on} s, loss {loss} s, max penetration {} m, peak {peak} N, max contacts {}",
+        r.max_penetration,
+        r.contact_counts.iter().map(|c| c[0]).max().unwrap()
+    );
     assert!(loss > 4.0 && loss <= 5.0 + 1e-9, "loss {loss}");
     assert_eq!(r.kappa_switches, 1);
     assert!((r.kappa_switch.unwrap() - loss).abs() < 1e-12);
@@ -501,4 +517,48 @@ fn shipped_scenes_load_and_one_runs_with_outputs() {
         .find(|p| p.extension().is_some_and(|x| x == "toml"))
         .unwrap();
     assert!(!is_scene3d_file(&first2d).unwrap());
+}
+
+/// The shipped sweets-1 box push against the constrained-top protocol on
+/// the same model (about 1 s).
+#[test]
+fn shipped_box_push_matches_protocol() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("config/scenes3d");
+    let run = run_scene3d_file(&dir.join("box-push-sweets1-slab.toml")).unwrap();
+    let r = &run.result;
+    let spec = ProtocolSpec {
+        push: PushMode::Top,
+        push_width: None,
+        velocity: 0.0002,
+        displacement: None,
+        t_push: 28.87,
+        t_hold: 182.06,
+        t_recover: 40.0,
+    };
+    let pr = run_protocol(
+        &run.setup.model,
+        &spec,
+        &IntegratorSettings::default(),
+        0.5,
+        &[],
+        |_| {},
+    )
+    .unwrap();
+    let peak = pr.peak_bottom_force;
+    let mut worst: f64 = 0.0;
+    for (k, &t) in r.t.iter().enumerate() {
+        if t > 210.93 {
+            break;
+        }
+        let j = pr.t.iter().position(|&s| (s - t).abs() < 1e-9).unwrap();
+        worst = worst.max((r.bottom_force[k] - pr.bottom_force[j]).abs() / peak);
+    }
+    eprintln!(
+        "sweets1 box push: peak {peak} N (scene {}), worst {worst:.2e}, loss {:?}, kappa {:?}, wall {} s",
+        r.bottom_force.iter().copied().fold(0.0, f64::max),
+        r.loss,
+        r.kappa_switch,
+        r.wall_time
+    );
+    assert!(worst < 0.01);
 }
