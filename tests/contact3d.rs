@@ -495,6 +495,8 @@ fn shipped_scenes_load_and_one_runs_with_outputs() {
     assert!(n >= 2);
     let run = run_scene3d_file(&dir.join("ball-press-slab.toml")).unwrap();
     assert!(run.result.onset[0].is_some());
+    eprintln!("ball-press-slab: {}", run.summary["contact"]);
+    eprintln!("ball-press-slab wall {} s", run.result.wall_time);
     let out = tempfile::tempdir().unwrap();
     let files = write_scene3d_outputs(out.path(), &run).unwrap();
     for f in [
@@ -561,4 +563,52 @@ fn shipped_box_push_matches_protocol() {
         r.wall_time
     );
     assert!(worst < 0.01);
+}
+
+#[test]
+fn unloading_rule_switches_at_retraction_and_green_strain_runs() {
+    use rheograsp::scene::KappaRule;
+    let mut s = ball_setup(Vector3::zeros());
+    s.settings.kappa_rule = KappaRule::Unloading;
+    let r = run_scene3d(&s, |_| {}).unwrap();
+    let ks = r.kappa_switch.unwrap();
+    // retraction starts at 4 s: every contact point then moves away (v·n < 0)
+    assert!((4.0 - 1e-9..=4.05 + 1e-9).contains(&ks), "switch {ks}");
+    assert_eq!(r.kappa_switches, 1);
+    // no switching: kappa stays Loading
+    let mut s2 = ball_setup(Vector3::zeros());
+    s2.settings.switching = false;
+    let r2 = run_scene3d(&s2, |_| {}).unwrap();
+    assert_eq!(r2.kappa_switches, 0);
+    assert_eq!(r2.final_state.kappa, rheograsp::material::Kappa::Loading);
+    // Green strain: same onset step, contact exact, released while retracting
+    let mut g = ball_setup(Vector3::zeros());
+    let mesh = g.model.mesh.clone();
+    let p = g.model.materials[0];
+    let opts = ModelOptions {
+        strain: rheograsp::fem::StrainMeasure::Green,
+        ..ModelOptions::default()
+    };
+    g.model = FeModel::new(mesh, vec![p], vec![1200.0], opts).unwrap();
+    let rg = run_scene3d(&g, |_| {}).unwrap();
+    let rc = run_scene3d(&ball_setup(Vector3::zeros()), |_| {}).unwrap();
+    assert_eq!(rg.onset[0], rc.onset[0]);
+    assert!(rg.max_penetration < 1e-6);
+    let l = rg.loss[0].unwrap();
+    assert!(l > 4.0 && l <= 5.0 + 1e-9);
+    // quasi-static balance holds for the nonlinear step too
+    let peak = rg
+        .instrument_forces
+        .iter()
+        .map(|f| -f[0][2])
+        .fold(0.0, f64::max);
+    assert!(peak > 0.0);
+    for (k, f) in rg.instrument_forces.iter().enumerate() {
+        assert!(
+            (f[0][2] + rg.bottom_force[k]).abs() <= 2e-3 * peak,
+            "t={}",
+            rg.t[k]
+        );
+    }
+    eprintln!("ball, Green strain: peak {peak} N, loss {l} s");
 }
