@@ -439,9 +439,15 @@ fn bench_estimate() -> Result<()> {
 }
 
 fn cmd_scene(file: PathBuf, out: PathBuf) -> Result<()> {
+    use rheograsp::scene::run3d::{is_scene3d_file, run_scene3d_file, write_scene3d_outputs};
     let start = Instant::now();
-    let run = rheograsp::scene::run_scene_file(&file)?;
-    let written = rheograsp::scene::write_scene_outputs(&out, &run)?;
+    let written = if is_scene3d_file(&file)? {
+        let run = run_scene3d_file(&file)?;
+        write_scene3d_outputs(&out, &run)?
+    } else {
+        let run = rheograsp::scene::run_scene_file(&file)?;
+        rheograsp::scene::write_scene_outputs(&out, &run)?
+    };
     println!(
         "scene {} done in {:.3} s; wrote:",
         file.display(),

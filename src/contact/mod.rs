@@ -9,8 +9,12 @@
 //! * [`remesh`]: remeshing with contact points inserted and state transfer
 //!   (4.2.2).
 //!
-//! The time loop using them is [`crate::scene`]. 3D contact is not
-//! implemented.
+//! * [`geometry3d`], [`instrument3d`]: the 3D counterparts (signed-volume
+//!   inside test against the instrument's tetrahedra, exact projection on
+//!   its hull, 3D paths).
+//!
+//! The time loops using them are [`crate::scene`] (2D) and
+//! [`crate::scene::run3d`] (3D).
 
 pub mod geometry;
 pub mod instrument;
