@@ -1,6 +1,6 @@
 //! Shipped configuration: defaults are what the docs say, every shipped
-//! trial loads and runs, presets equal the thesis tables (read from the
-//! reading guide's clean transcription, when it is beside the checkout).
+//! trial loads and runs, presets equal the thesis tables (the reading
+//! guide's clean transcription, copied to tests/data/thesis-tables.md).
 
 use rheograsp::fem::{MassLumping, ModelOptions, StrainMeasure};
 use rheograsp::material::{MaterialPresets, PlaneMode};
