@@ -8,6 +8,8 @@
 //! nothing of any middleware; a simulation step is an explicit function of
 //! state, parameters and inputs.
 
+#[cfg(feature = "rapier-compare")]
+pub mod compare;
 pub mod contact;
 pub mod estimate;
 pub mod fem;
