@@ -133,6 +133,10 @@ enum Command {
         /// the Cauchy, co-rotational and Green strain (about 1.5 min).
         #[arg(long)]
         fem3d: bool,
+        /// Also time rapier's FEM soft body on the same 3D slab and scene
+        /// (build with `--features rapier-compare`); value = its step (s).
+        #[arg(long)]
+        rapier: Option<f64>,
     },
 }
 
@@ -497,6 +501,27 @@ fn bench_fem3d() -> Result<()> {
     Ok(())
 }
 
+#[cfg(feature = "rapier-compare")]
+fn bench_rapier(dt: f64) -> Result<()> {
+    let f = rheograsp::compare::rapier_slab_benchmark([12, 4, 18], dt)?;
+    println!(
+        "rapier3d-f64 soft body (co-rotational, elastic E = E1 + E2), same slab: {} tets, {} steps of {} s, {:.2} s wall = {:.2}x real time, peak RSS {} MB",
+        f.tets,
+        f.steps,
+        f.dt,
+        f.wall_s,
+        f.realtime_factor,
+        f.peak_rss_kib.map(|k| format!("{:.0}", k as f64 / 1024.0)).unwrap_or_else(|| "n/a".into())
+    );
+    println!("  notes: {}", f.notes);
+    Ok(())
+}
+
+#[cfg(not(feature = "rapier-compare"))]
+fn bench_rapier(_dt: f64) -> Result<()> {
+    anyhow::bail!("--rapier: this binary was built without the rapier comparison; rebuild with `cargo run --release --features rapier-compare -- bench --rapier 0.01`")
+}
+
 fn bench_contact() -> Result<()> {
     let local = PathBuf::from("config/scenes");
     let dir = if local.exists() {
@@ -564,10 +589,14 @@ fn run(cli: Cli) -> Result<()> {
             no_estimate,
             no_contact,
             fem3d,
+            rapier,
         } => {
             cmd_bench(trial, meshes, repeat, integrator)?;
             if fem3d {
                 bench_fem3d()?;
+            }
+            if let Some(dt) = rapier {
+                bench_rapier(dt)?;
             }
             if !no_estimate {
                 bench_estimate()?;
