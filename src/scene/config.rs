@@ -12,7 +12,7 @@ use crate::contact::instrument::{
 use crate::contact::layers::{layered_rectangle, Layer, LayerError, LayerMode};
 use crate::contact::remesh::RemeshOptions;
 use crate::fem::{FeModel, ModelOptions};
-use crate::material::{FiveElement, MaterialPresets, PresetError};
+use crate::material::{FiveElement, PresetError};
 use crate::mesh::polygon::{mesh_polygon, Outline, PolygonMeshOptions};
 use crate::mesh::structured::rectangle;
 use crate::trial::config::{MaterialConfig, ObjectConfig, OutputConfig, ShapeKind as ObjShape};
@@ -332,64 +332,19 @@ pub fn resolve_material(
     field: &str,
     base: &FsPath,
 ) -> Result<(FiveElement, String), SceneError> {
-    let perr = |source| SceneError::Preset {
-        file: file.to_string(),
-        field: field.to_string(),
-        source,
-    };
-    let inline = [m.gamma, m.E1, m.E2, m.c1, m.c2, m.c3];
-    let any_inline = inline.iter().any(|v| v.is_some()) || m.alpha1.is_some() || m.alpha2.is_some();
-    let fe = |f: &str, message: String| SceneError::Field {
-        file: file.to_string(),
-        field: format!("{field}.{f}"),
-        message,
-    };
-    let preset = match (&m.file, &m.preset) {
-        (Some(f), name) => {
-            let path = base.join(f);
-            let set = MaterialPresets::load(&path).map_err(perr)?;
-            Some(match name {
-                Some(n) => set.get(n).map_err(perr)?.clone(),
-                None => set
-                    .single(&path.display().to_string())
-                    .map_err(perr)?
-                    .clone(),
-            })
-        }
-        (None, Some(n)) => Some(MaterialPresets::shipped().get(n).map_err(perr)?.clone()),
-        (None, None) => None,
-    };
-    if let Some(p) = preset {
-        if any_inline {
-            return Err(fe(
-                "preset",
-                "give either a preset/file or inline values, not both".into(),
-            ));
-        }
-        return Ok((p.params, p.name));
-    }
-    let names = ["gamma", "E1", "E2", "c1", "c2", "c3"];
-    let mut vals = [0.0; 6];
-    for (i, v) in inline.iter().enumerate() {
-        vals[i] = v.ok_or_else(|| {
-            fe(
-                names[i],
-                "missing (give `preset`, `file`, or all of gamma, E1, E2, c1, c2, c3)".into(),
-            )
-        })?;
-    }
-    let p = FiveElement {
-        gamma: vals[0],
-        E1: vals[1],
-        E2: vals[2],
-        c1: vals[3],
-        c2: vals[4],
-        c3: vals[5],
-        alpha1: m.alpha1.unwrap_or(0.0),
-        alpha2: m.alpha2.unwrap_or(0.0),
-    };
-    p.validate().map_err(|e| fe(e.field, e.to_string()))?;
-    Ok((p, "inline".to_string()))
+    use crate::trial::config::MaterialConfigError;
+    m.resolve(base).map_err(|e| match e {
+        MaterialConfigError::Preset(source) => SceneError::Preset {
+            file: file.to_string(),
+            field: field.to_string(),
+            source,
+        },
+        MaterialConfigError::Field { field: f, message } => SceneError::Field {
+            file: file.to_string(),
+            field: format!("{field}.{f}"),
+            message,
+        },
+    })
 }
 
 /// Reads and resolves a scene file.

@@ -394,59 +394,82 @@ fn resolve_material(
     file: &str,
     base: &Path,
 ) -> Result<(FiveElement, String), TrialError> {
-    let inline = [m.gamma, m.E1, m.E2, m.c1, m.c2, m.c3];
-    let any_inline = inline.iter().any(|v| v.is_some()) || m.alpha1.is_some() || m.alpha2.is_some();
-    let perr = |source| TrialError::Preset {
-        file: file.to_string(),
-        source,
-    };
-    let preset: Option<Preset> = match (&m.file, &m.preset) {
-        (Some(f), name) => {
-            let path = base.join(f);
-            let set = MaterialPresets::load(&path).map_err(perr)?;
-            Some(match name {
-                Some(n) => set.get(n).map_err(perr)?.clone(),
-                None => set
-                    .single(&path.display().to_string())
-                    .map_err(perr)?
-                    .clone(),
-            })
+    m.resolve(base).map_err(|e| match e {
+        MaterialConfigError::Preset(source) => TrialError::Preset {
+            file: file.to_string(),
+            source,
+        },
+        MaterialConfigError::Field { field, message } => {
+            field_err(file, &format!("material.{field}"), message)
         }
-        (None, Some(n)) => Some(MaterialPresets::shipped().get(n).map_err(perr)?.clone()),
-        (None, None) => None,
-    };
-    if let Some(p) = preset {
-        if any_inline {
-            return Err(field_err(
-                file,
-                "material",
-                "give either a preset/file or inline values, not both".into(),
-            ));
+    })
+}
+
+/// Why a `[material]` table could not be resolved.
+#[derive(Debug, thiserror::Error)]
+pub enum MaterialConfigError {
+    #[error(transparent)]
+    Preset(#[from] PresetError),
+    /// `field` is relative to the table (`gamma`, `preset`, ...).
+    #[error("{field}: {message}")]
+    Field {
+        field: &'static str,
+        message: String,
+    },
+}
+
+impl MaterialConfig {
+    /// The parameters and their name: a shipped preset, a preset from
+    /// `file` (relative to `base`), or inline values (then named "inline").
+    pub fn resolve(&self, base: &Path) -> Result<(FiveElement, String), MaterialConfigError> {
+        let m = self;
+        let inline = [m.gamma, m.E1, m.E2, m.c1, m.c2, m.c3];
+        let any_inline =
+            inline.iter().any(|v| v.is_some()) || m.alpha1.is_some() || m.alpha2.is_some();
+        let preset: Option<Preset> = match (&m.file, &m.preset) {
+            (Some(f), name) => {
+                let path = base.join(f);
+                let set = MaterialPresets::load(&path)?;
+                Some(match name {
+                    Some(n) => set.get(n)?.clone(),
+                    None => set.single(&path.display().to_string())?.clone(),
+                })
+            }
+            (None, Some(n)) => Some(MaterialPresets::shipped().get(n)?.clone()),
+            (None, None) => None,
+        };
+        if let Some(p) = preset {
+            if any_inline {
+                return Err(MaterialConfigError::Field {
+                    field: "preset",
+                    message: "give either a preset/file or inline values, not both".into(),
+                });
+            }
+            return Ok((p.params, p.name));
         }
-        return Ok((p.params, p.name));
-    }
-    let names = ["gamma", "E1", "E2", "c1", "c2", "c3"];
-    let mut vals = [0.0; 6];
-    for (i, v) in inline.iter().enumerate() {
-        vals[i] = v.ok_or_else(|| {
-            field_err(
-                file,
-                &format!("material.{}", names[i]),
-                "missing (give `preset = \"name\"`, `file = \"...\"`, or all of gamma, E1, E2, c1, c2, c3)".into(),
-            )
+        let names = ["gamma", "E1", "E2", "c1", "c2", "c3"];
+        let mut vals = [0.0; 6];
+        for (i, v) in inline.iter().enumerate() {
+            vals[i] = v.ok_or_else(|| MaterialConfigError::Field {
+                field: names[i],
+                message: "missing (give `preset = \"name\"`, `file = \"...\"`, or all of gamma, E1, E2, c1, c2, c3)"
+                    .into(),
+            })?;
+        }
+        let p = FiveElement {
+            gamma: vals[0],
+            E1: vals[1],
+            E2: vals[2],
+            c1: vals[3],
+            c2: vals[4],
+            c3: vals[5],
+            alpha1: m.alpha1.unwrap_or(0.0),
+            alpha2: m.alpha2.unwrap_or(0.0),
+        };
+        p.validate().map_err(|e| MaterialConfigError::Field {
+            field: e.field,
+            message: e.to_string(),
         })?;
+        Ok((p, "inline".to_string()))
     }
-    let p = FiveElement {
-        gamma: vals[0],
-        E1: vals[1],
-        E2: vals[2],
-        c1: vals[3],
-        c2: vals[4],
-        c3: vals[5],
-        alpha1: m.alpha1.unwrap_or(0.0),
-        alpha2: m.alpha2.unwrap_or(0.0),
-    };
-    p.validate()
-        .map_err(|e| field_err(file, &format!("material.{}", e.field), e.to_string()))?;
-    Ok((p, "inline".to_string()))
 }

@@ -82,27 +82,10 @@ pub fn run_study_file(path: &Path, out: &Path) -> Result<(Value, Vec<PathBuf>), 
         })
     })?;
     let study: StudyFile = toml::from_str(&text).map_err(|e| perr(&file, e))?;
-    let m = &study.material;
-    let names = ["gamma", "E1", "E2", "c1", "c2", "c3"];
-    let vals = [m.gamma, m.E1, m.E2, m.c1, m.c2, m.c3];
-    let material = if let Some(p) = &m.preset {
-        crate::material::MaterialPresets::shipped()
-            .get(p)
-            .map_err(|e| perr(&file, format!("[material]: {e}")))?
-            .params
-    } else {
-        let mut v = [0.0; 6];
-        for i in 0..6 {
-            v[i] =
-                vals[i].ok_or_else(|| perr(&file, format!("[material] {}: missing", names[i])))?;
-        }
-        let mut p = crate::material::FiveElement::single(v[0], v[1], v[2], v[3], v[4], v[5]);
-        p.alpha1 = m.alpha1.unwrap_or(0.0);
-        p.alpha2 = m.alpha2.unwrap_or(0.0);
-        p
-    };
-    material
-        .validate()
+    let base = path.parent().unwrap_or(Path::new("."));
+    let (material, _) = study
+        .material
+        .resolve(base)
         .map_err(|e| perr(&file, format!("[material] {e}")))?;
     std::fs::create_dir_all(out).map_err(|e| RunError::Write {
         path: out.display().to_string(),
