@@ -82,7 +82,8 @@ fn guide_table(text: &str, heading: &str) -> Vec<(String, Vec<f64>)> {
 #[test]
 fn presets_equal_thesis_tables() {
     let tables = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/thesis-tables.md");
-    let text = std::fs::read_to_string(&tables).unwrap_or_else(|e| panic!("{}: {e}", tables.display()));
+    let text =
+        std::fs::read_to_string(&tables).unwrap_or_else(|e| panic!("{}: {e}", tables.display()));
     let p = MaterialPresets::shipped();
     let close = |a: f64, b: f64| (a - b).abs() <= 1e-4 * b.abs().max(1e-300);
     let t69 = guide_table(&text, "Table 6.9");
