@@ -16,6 +16,7 @@
 //! The time loops using them are [`crate::scene`] (2D) and
 //! [`crate::scene::run3d`] (3D).
 
+pub mod friction;
 pub mod geometry;
 pub mod instrument;
 pub mod layers;
