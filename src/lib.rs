@@ -18,5 +18,7 @@ pub mod material;
 pub mod mesh;
 pub mod output;
 pub mod rheology;
+pub mod scenario;
 pub mod scene;
 pub mod trial;
+pub mod world;

@@ -464,7 +464,7 @@ fn cmd_scene(file: PathBuf, out: PathBuf) -> Result<()> {
 }
 
 fn bench_fem3d() -> Result<()> {
-    use rheograsp::fem::scenes::bench_3d_slab;
+    use rheograsp::scenario::study::bench_3d_slab;
     use rheograsp::fem::StrainMeasure;
     println!("3D sweets material 1 slab, full protocol (250.93 s simulated), one thread:");
     println!(

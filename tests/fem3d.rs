@@ -2,7 +2,7 @@
 //! strain, Cauchy vs Green sweeps, 3D mesh convergence, push-and-roll.
 //! Figures are printed (`cargo test --release --test fem3d -- --nocapture`).
 
-use rheograsp::fem::scenes::{
+use rheograsp::scenario::study::{
     displacement_sweep, force_sweep, push_and_roll, slab_3d, sweets1_protocol, sweets1_slab,
     PushRollSpec, SweepSpec,
 };

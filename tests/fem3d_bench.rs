@@ -2,7 +2,7 @@
 //! on demand: `cargo test --release --test fem3d_bench -- --ignored --nocapture`.
 //! It asserts the speed targets of the issue (one core, release build).
 
-use rheograsp::fem::scenes::bench_3d_slab;
+use rheograsp::scenario::study::bench_3d_slab;
 use rheograsp::fem::StrainMeasure;
 
 #[test]

@@ -11,7 +11,11 @@
 //! |a − b| ≤ 1e-9 · max(|b|, scale), where `scale` is the largest magnitude
 //! in the same recorded series (so that a force sample that is 1e-17 N at
 //! rest is not compared to 1e-9 of itself). Integers (steps, counts) and
-//! event times must match exactly up to the same tolerance.
+//! event times must match exactly up to the same tolerance. The largest
+//! penetration depth and interface gap are zero up to rounding (~1e-17 m)
+//! in the shipped scenes; they are compared on a 1e-3 m scale, i.e. to
+//! 1e-12 m absolute (the 3D box push's 2.5e-17 m became 2.8e-17 m when the
+//! contact rows moved into the World: rounding, not a change).
 //!
 //! The three 3D slab trials of `config/trials3d/sweets-1-dual-3d*.toml`
 //! (5,184 tetrahedra, 252 s simulated) are the slowest; they are recorded
@@ -297,8 +301,15 @@ fn compare(path: &str, got: &Value, want: &Value, series_scale: f64, diffs: &mut
         }
         (Value::Object(a), Value::Object(b)) => {
             for (k, y) in b {
+                // depths and gaps that are zero up to rounding (1e-17 m):
+                // compared on a 1e-12 m scale
+                let floor = if k == "max_penetration" || k == "max_interface_gap" {
+                    1e-3
+                } else {
+                    0.0
+                };
                 match a.get(k) {
-                    Some(x) => compare(&format!("{path}.{k}"), x, y, 0.0, diffs),
+                    Some(x) => compare(&format!("{path}.{k}"), x, y, floor, diffs),
                     None => diffs.push(format!("{path}.{k}: missing")),
                 }
             }

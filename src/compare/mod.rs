@@ -2,7 +2,7 @@
 //! `rapier-compare`, issue 3; figures in README-rapier.md).
 //!
 //! [`rapier_slab_benchmark`] builds the sweets material 1 slab of
-//! [`crate::fem::scenes::bench_3d_slab`] — the same tetrahedra from
+//! [`crate::scenario::study::bench_3d_slab`] — the same tetrahedra from
 //! [`box_tets`]`(W, T, H, nx, ny, nz)`, the same lumped nodal masses
 //! `m_a = Σ_e ρ V_e / 4` with `ρ = mass / (W T H)` — as one rapier
 //! `SoftBody` with [`SoftBodySolver::Fem`] (implicit Euler,
@@ -39,7 +39,7 @@ use std::time::Instant;
 
 use rapier3d_f64::prelude::*;
 
-use crate::fem::scenes::{peak_rss_kib, sweets1_protocol, SWEETS1_MASS, SWEETS1_SIZE};
+use crate::scenario::study::{peak_rss_kib, sweets1_protocol, SWEETS1_MASS, SWEETS1_SIZE};
 use crate::material::MaterialPresets;
 use crate::mesh::box3d::box_tets;
 use crate::mesh::signed_measure;

@@ -579,9 +579,14 @@ impl Instrument {
     /// Broad phase (parry): the world AABB of the instrument at time t,
     /// (min, max).
     pub fn aabb(&self, t: f64) -> (Vector2<f64>, Vector2<f64>) {
-        use parry2d_f64::shape::Shape;
         let pose = self.pose(t);
-        let iso = parry2d_f64::math::Pose::new(Vec2::new(pose.p.x, pose.p.y), pose.angle);
+        self.aabb_at(&pose.p, pose.angle)
+    }
+
+    /// World AABB (min, max) at position p (m) and angle θ (rad).
+    pub fn aabb_at(&self, p: &Vector2<f64>, angle: f64) -> (Vector2<f64>, Vector2<f64>) {
+        use parry2d_f64::shape::Shape;
+        let iso = parry2d_f64::math::Pose::new(Vec2::new(p.x, p.y), angle);
         let bb = self.shape.compute_aabb(&iso);
         (
             Vector2::new(bb.mins.x, bb.mins.y),

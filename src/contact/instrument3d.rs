@@ -512,7 +512,12 @@ impl Instrument3 {
     /// Broad phase (parry): world AABB (min, max) at time t.
     pub fn aabb(&self, t: f64) -> (Vector3<f64>, Vector3<f64>) {
         let pose = self.pose(t);
-        let iso = parry3d_f64::math::Pose::new(pv(&pose.p), pv(&pose.r));
+        self.aabb_at(&pose.p, &pose.r)
+    }
+
+    /// World AABB (min, max) at position p (m) and rotation vector r (rad).
+    pub fn aabb_at(&self, p: &Vector3<f64>, r: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
+        let iso = parry3d_f64::math::Pose::new(pv(p), pv(r));
         let bb = self.shape.compute_aabb(&iso);
         (nv(bb.mins), nv(bb.maxs))
     }

@@ -16,8 +16,13 @@
 //! The time loops using them are [`crate::scene`] (2D) and
 //! [`crate::scene::run3d`] (3D).
 
+pub mod contacts;
 pub mod geometry;
 pub mod instrument;
+pub mod kappa;
+pub mod law;
+pub mod motion;
+pub mod shape;
 pub mod layers;
 pub mod remesh;
 

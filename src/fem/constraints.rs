@@ -112,6 +112,12 @@ impl ConstraintSet {
         self.push(vec![(dof, 1.0)], target, group);
     }
 
+    /// Replaces the target of row `row` (the sparsity pattern, and with it
+    /// `pattern_id`, is unchanged: cached factorizations stay valid).
+    pub fn set_target(&mut self, row: usize, target: Trajectory) {
+        self.rows[row].target = target;
+    }
+
     /// Removes every row of a group.
     pub fn remove_group(&mut self, group: usize) {
         self.rows.retain(|r| r.group != group);

@@ -51,7 +51,7 @@ use faer::sparse::linalg::solvers::{Llt, SymbolicLlt};
 use faer::sparse::{SparseColMat, Triplet};
 use faer::Side;
 use std::collections::HashMap;
-use std::rc::Rc;
+use std::sync::Arc;
 
 /// Per-region step coefficients.
 #[derive(Debug, Clone, Copy)]
@@ -221,7 +221,7 @@ impl NewtonOptions {
 /// The implicit integrator with its factorization cache.
 #[derive(Default)]
 pub struct ImplicitSolver {
-    cache: HashMap<(u64, Kappa, u64), Rc<Factor>>,
+    cache: HashMap<(u64, Kappa, u64), Arc<Factor>>,
     /// Symbolic Cholesky of the condensed matrix per constraint pattern
     /// (the sparsity does not depend on h or κ).
     symbolic: Option<SymbolicCache>,
@@ -250,7 +250,7 @@ impl ImplicitSolver {
         h: f64,
         kappa: Kappa,
         coefs: &[RegionCoef],
-    ) -> Result<Rc<Factor>, LinalgError> {
+    ) -> Result<Arc<Factor>, LinalgError> {
         let key = (h.to_bits(), kappa, cons.pattern_id());
         if let Some(lu) = self.cache.get(&key) {
             return Ok(lu.clone());
@@ -262,7 +262,7 @@ impl ImplicitSolver {
         let mut t = Triplets::new(n, n);
         model.push_mass(&mut t, 1.0 / (h * h));
         model.push_stiffness(&mut t, |e| coefs[model.elements[e].region].e_eff);
-        let f = Rc::new(self.build_factor(cons, t, Some(cons.pattern_id()))?);
+        let f = Arc::new(self.build_factor(cons, t, Some(cons.pattern_id()))?);
         self.factorizations += 1;
         self.cache.insert(key, f.clone());
         Ok(f)

@@ -12,7 +12,6 @@ pub mod element;
 pub mod explicit;
 pub mod implicit;
 pub mod model;
-pub mod scenes;
 pub mod state;
 pub mod strain;
 pub mod voigt;

@@ -20,20 +20,7 @@ use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 use std::path::Path as FsPath;
 
-/// When κ switches to −1 (Eq. 4.5).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum KappaRule {
-    /// Eq. 4.5: κ = −1 once every contact with a κ-driving instrument is
-    /// lost (default).
-    #[default]
-    AllLost,
-    /// κ = −1 as soon as every κ-driving contact is being unloaded — its
-    /// instrument point moves away from the object (v·n < 0) — or lost. This
-    /// is what the thesis's one-step-lagged detection does in effect: there
-    /// the contact flags drop as soon as the instrument starts to retract.
-    Unloading,
-}
+pub use crate::contact::kappa::KappaRule;
 
 /// `[scene]`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -237,7 +224,7 @@ pub enum SceneError {
     Run {
         file: String,
         #[source]
-        source: super::run::RunError,
+        source: crate::world::WorldError,
     },
     #[error("cannot write {path}: {message}")]
     Write { path: String, message: String },

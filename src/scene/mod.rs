@@ -1,6 +1,8 @@
 //! Scenes (thesis chapter 4): an object — uniform, layered or remeshed —
-//! touched by any number of rigid instruments on scripted paths. See
-//! [`run`] for the time loop and [`config`] for the TOML format.
+//! touched by any number of rigid instruments on scripted paths. The run is
+//! the scene scenario ([`crate::scenario::scene`]) driving a
+//! [`crate::world::World`]; [`config`] is the TOML format, [`run`] the 2D
+//! result, [`run3d`] the 3D file format and result.
 
 pub mod config;
 pub mod output;
@@ -13,5 +15,5 @@ pub use output::{
     contact_benchmark, run_scene_file, run_setup, summary_json, write_scene_outputs, ContactBench,
     SceneRun,
 };
-pub use run::{run_scene, Contact, RemeshEvent, RunError, SceneResult, Snapshot};
+pub use run::{run_scene, Contact, RemeshEvent, SceneResult, Snapshot};
 pub mod run3d;

@@ -34,11 +34,8 @@
 use super::config::{resolve_material, KappaRule};
 use crate::contact::instrument::InstrumentError;
 use crate::contact::instrument3d::{Instrument3, Path3, PathSpec3, ShapeKind3, ShapeSpec3};
-use crate::fem::{
-    ConstraintSet, FeModel, ImplicitSolver, ModelOptions, State, StrainMeasure, Trajectory,
-};
-use crate::linalg::LinalgError;
-use crate::material::Kappa;
+use crate::fem::{FeModel, ModelOptions, State, StrainMeasure};
+use crate::scenario::scene::{run_contact_scene, SceneParams};
 use crate::mesh::box3d::box_tets;
 use crate::mesh::Mesh;
 use crate::trial::config::{MaterialConfig, OutputConfig};
@@ -47,8 +44,6 @@ use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 use serde_json::{json, Value};
 use std::path::{Path as FsPath, PathBuf};
-use std::sync::Arc;
-use std::time::Instant;
 
 /// Errors of a 3D scene (file, field, run, output).
 #[derive(Debug, thiserror::Error)]
@@ -75,14 +70,8 @@ pub enum Scene3dError {
     },
     #[error("{file}: model: {message}")]
     Model { file: String, message: String },
-    #[error("linear solve failed at t = {t} s: {source}")]
-    Solve {
-        t: f64,
-        #[source]
-        source: LinalgError,
-    },
-    #[error("the simulation diverged at t = {0} s (non-finite state); use a smaller dt")]
-    Diverged(f64),
+    #[error("simulation failed: {0}")]
+    World(#[from] crate::world::WorldError),
     #[error("cannot write {path}: {message}")]
     Write { path: String, message: String },
 }
@@ -432,15 +421,7 @@ pub fn resolve_scene3d(
 }
 
 /// One node in contact (3D).
-#[derive(Debug, Clone, PartialEq)]
-pub struct Contact3 {
-    pub node: usize,
-    pub instrument: usize,
-    /// Touched point and outward normal, instrument frame.
-    pub q: Vector3<f64>,
-    pub n: Vector3<f64>,
-    pub onset: f64,
-}
+pub type Contact3 = crate::contact::contacts::Contact<3>;
 
 /// Everything a 3D scene run produces.
 #[derive(Debug, Clone)]
@@ -475,375 +456,69 @@ pub struct Scene3dResult {
     pub wall_time: f64,
 }
 
-fn contact_rows(
-    cons: &mut ConstraintSet,
-    c: &Contact3,
-    inst: &Instrument3,
-    x_ref: Vector3<f64>,
-    g: usize,
-) {
-    for k in 0..3 {
-        let path = Arc::clone(&inst.path);
-        let q = c.q;
-        let xr = x_ref[k];
-        let traj = Trajectory::new(move |t| {
-            let [x, v, a] = path.point_motion(&q, t);
-            [x[k] - xr, v[k], a[k]]
-        });
-        cons.prescribe(c.node * 3 + k, traj, g);
+/// The scenario parameters of a 3D scene setup.
+pub fn scene3d_params(setup: &Scene3dSetup) -> SceneParams {
+    let s = &setup.settings;
+    SceneParams {
+        duration: s.duration,
+        dt: s.dt,
+        dt_min: s.dt_min,
+        fix_bottom: s.fix_bottom,
+        switching: s.switching,
+        kappa_rule: s.kappa_rule,
+        release_force: s.release_force,
+        max_iterations: s.max_iterations,
+        sample_interval: setup.sample_interval,
+        extra_instants: setup.extra_instants.clone(),
+        remesh: Default::default(),
     }
 }
 
-/// Rows: bottom (3 per node) first, then 3 per contact in order.
-fn build(
-    model: &FeModel<3>,
-    fix_bottom: bool,
-    contacts: &[Contact3],
-    inst: &[Instrument3],
-) -> (ConstraintSet, usize) {
-    let mut cons = ConstraintSet::new();
-    let gb = cons.group("bottom");
-    if fix_bottom {
-        for &n in model.mesh.node_set("bottom") {
-            for k in 0..3 {
-                cons.prescribe(n * 3 + k, Trajectory::constant(0.0), gb);
-            }
-        }
-    }
-    let nb = cons.len();
-    let groups: Vec<usize> = inst
-        .iter()
-        .map(|i| cons.group(&format!("contact:{}", i.name)))
-        .collect();
-    for c in contacts {
-        contact_rows(
-            &mut cons,
-            c,
-            &inst[c.instrument],
-            model.mesh.nodes[c.node],
-            groups[c.instrument],
-        );
-    }
-    (cons, nb)
+fn row6(v: &[f64]) -> [f64; 6] {
+    std::array::from_fn(|k| v[k])
 }
 
 /// Runs a 3D scene. `progress(fraction)` is called now and then.
 pub fn run_scene3d(
     setup: &Scene3dSetup,
-    mut progress: impl FnMut(f64),
+    progress: impl FnMut(f64),
 ) -> Result<Scene3dResult, Scene3dError> {
-    let start = Instant::now();
-    let s = &setup.settings;
-    let instruments = &setup.instruments;
-    let ni = instruments.len();
-    let model = &setup.model;
-    let t_end = s.duration;
-    let nv = FeModel::<3>::NV;
-    let mut state = State::rest(model.n_dofs(), model.n_elements(), nv);
-    let f_ext = model.gravity_load();
-    let mut contacts: Vec<Contact3> = Vec::new();
-    let (mut cons, nb) = build(model, s.fix_bottom, &contacts, instruments);
-    let mut solver = ImplicitSolver::new();
-    let fixed: std::collections::HashSet<usize> = if s.fix_bottom {
-        model.mesh.node_set("bottom").iter().copied().collect()
-    } else {
-        Default::default()
-    };
-
-    let mut events: Vec<f64> = instruments
-        .iter()
-        .flat_map(|i| i.path.kinks())
-        .chain(setup.extra_instants.iter().copied())
-        .filter(|&t| t > 0.0 && t < t_end)
-        .collect();
-    events.push(t_end);
-    events.sort_by(|a, b| a.total_cmp(b));
-    events.dedup_by(|a, b| (*a - *b).abs() < 1e-12);
-
-    let tau_min = |kappa: Kappa| -> f64 {
-        model
-            .materials
-            .iter()
-            .flat_map(|m| {
-                let e = m.branch_moduli();
-                let c = m.branch_viscosities(kappa);
-                [c[0] / e[0], c[1] / e[1]]
-            })
-            .fold(f64::INFINITY, f64::min)
-    };
-    let max_step = |kappa: Kappa| s.dt.unwrap_or_else(|| (tau_min(kappa) / 10.0).min(0.2));
-    let mut h_max = max_step(Kappa::Loading);
-    let mut h_cur = s.dt_min.min(h_max);
-    let mut since_growth = 0usize;
-
-    let pose_row = |t: f64| -> Vec<[f64; 6]> {
-        instruments
-            .iter()
-            .map(|i| {
-                let p = i.pose(t);
-                [p.p.x, p.p.y, p.p.z, p.r.x, p.r.y, p.r.z]
-            })
-            .collect()
-    };
-    let mut snapshots = vec![("initial".to_string(), 0.0, model.positions(&state.u))];
-    let mut res_t = vec![0.0];
-    let mut res_fb = vec![0.0];
-    let mut res_fi = vec![vec![[0.0; 6]; ni]];
-    let mut res_cc = vec![vec![0usize; ni]];
-    let mut res_pose = vec![pose_row(0.0)];
-    let mut next_sample = 1usize;
-    let (mut prev_t, mut prev_fb) = (0.0, 0.0);
-    let mut prev_fi = vec![[0.0; 6]; ni];
-    let mut prev_counts = vec![0usize; ni];
-    let mut onset: Vec<Option<f64>> = vec![None; ni];
-    let mut loss: Vec<Option<f64>> = vec![None; ni];
-    let mut ev_log = Vec::new();
-    let mut kappa_switch = None;
-    let mut kappa_switches = 0usize;
-    let mut had_driving = false;
-    let mut max_pen: f64 = 0.0;
-    let (mut steps, mut solves) = (0usize, 0usize);
-    let mut ev_idx = 0usize;
-    let mut last_progress = 0.0;
-
-    while state.t < t_end - 1e-12 {
-        let next_event = events[ev_idx];
-        let h_try = h_cur.min(h_max);
-        let remaining = next_event - state.t;
-        let h = if (remaining - h_try).abs() <= 1e-9 * h_try {
-            h_try
-        } else if remaining < h_try || remaining - h_try < 1e-9 * h_max {
-            remaining
-        } else {
-            h_try
-        };
-        let t1 = state.t + h;
-        let mut released_now: Vec<usize> = Vec::new();
-        let mut iter = 0usize;
-        let (mut next, mult) = loop {
-            iter += 1;
-            let (next, rep) = solver
-                .step(model, &cons, &state, h, &f_ext)
-                .map_err(|source| Scene3dError::Solve { t: state.t, source })?;
-            solves += 1;
-            if !next.u.iter().all(|x| x.is_finite()) {
-                return Err(Scene3dError::Diverged(t1));
-            }
-            let mult = rep.multipliers;
-            if iter >= s.max_iterations {
-                break (next, mult);
-            }
-            // 2. losses
-            let before = contacts.len();
-            let mut ci = 0usize;
-            contacts.retain(|c| {
-                let r = nb + 3 * ci;
-                ci += 1;
-                let f = Vector3::new(mult[r], mult[r + 1], mult[r + 2]);
-                let n = instruments[c.instrument].pose(t1).rot * c.n;
-                if f.dot(&n) < -s.release_force {
-                    released_now.push(c.node);
-                    ev_log.push((t1, c.node, c.instrument, false));
-                    false
-                } else {
-                    true
-                }
-            });
-            if contacts.len() != before {
-                cons = build(model, s.fix_bottom, &contacts, instruments).0;
-                continue;
-            }
-            // 3. onsets
-            let pos = model.positions(&next.u);
-            let mut in_contact = vec![false; model.mesh.n_nodes()];
-            for c in &contacts {
-                in_contact[c.node] = true;
-            }
-            let mut new_contacts = Vec::new();
-            for (ii, inst) in instruments.iter().enumerate() {
-                let pose = inst.pose(t1);
-                let pose0 = inst.pose(state.t);
-                let (bl, bh) = inst.aabb(t1);
-                for (node, x) in pos.iter().enumerate() {
-                    if in_contact[node] || fixed.contains(&node) || released_now.contains(&node) {
-                        continue;
-                    }
-                    if (0..3).any(|k| x[k] < bl[k] || x[k] > bh[k]) {
-                        continue;
-                    }
-                    let q = pose.inverse_apply(x);
-                    if !inst.contains_local(&q, 0.0) {
-                        continue;
-                    }
-                    let xp = model.mesh.nodes[node]
-                        + Vector3::new(
-                            state.u[node * 3],
-                            state.u[node * 3 + 1],
-                            state.u[node * 3 + 2],
-                        );
-                    let q_prev = pose0.inverse_apply(&xp);
-                    let (qb, n) = inst
-                        .entry_point(&q_prev, &q)
-                        .unwrap_or_else(|| inst.project_local(&q));
-                    in_contact[node] = true;
-                    new_contacts.push(Contact3 {
-                        node,
-                        instrument: ii,
-                        q: qb,
-                        n,
-                        onset: t1,
-                    });
-                }
-            }
-            if new_contacts.is_empty() {
-                break (next, mult);
-            }
-            for c in &new_contacts {
-                ev_log.push((t1, c.node, c.instrument, true));
-                if onset[c.instrument].is_none() {
-                    onset[c.instrument] = Some(t1);
-                }
-            }
-            contacts.extend(new_contacts);
-            cons = build(model, s.fix_bottom, &contacts, instruments).0;
-        };
-        steps += 1;
-        let at_event = (t1 - next_event).abs() < 1e-9 * h.max(1e-12) || t1 >= next_event;
-        next.t = if at_event { next_event } else { t1 };
-
-        // forces and moments per instrument
-        let mut fi = vec![[0.0; 6]; ni];
-        let mut counts = vec![0usize; ni];
-        for (ci, c) in contacts.iter().enumerate() {
-            let r = nb + 3 * ci;
-            let f = Vector3::new(mult[r], mult[r + 1], mult[r + 2]);
-            let inst = &instruments[c.instrument];
-            let arm = inst.pose(next.t).rot * c.q;
-            let m = arm.cross(&f);
-            let o = &mut fi[c.instrument];
-            for k in 0..3 {
-                o[k] += f[k];
-                o[3 + k] += m[k];
-            }
-            counts[c.instrument] += 1;
-        }
-        let fb: f64 = mult[..nb].iter().skip(2).step_by(3).sum();
-        for ii in 0..ni {
-            if counts[ii] == 0 && prev_counts[ii] > 0 {
-                loss[ii] = Some(next.t);
-            } else if counts[ii] > 0 {
-                loss[ii] = None;
-            }
-        }
-        prev_counts.clone_from(&counts);
-        let pos = model.positions(&next.u);
-        for inst in instruments {
-            let (bl, bh) = inst.aabb(next.t);
-            for x in &pos {
-                if (0..3).all(|k| x[k] >= bl[k] && x[k] <= bh[k]) {
-                    max_pen = max_pen.max(inst.depth(x, next.t));
-                }
-            }
-        }
-        // κ (Eq. 4.5)
-        let driving: Vec<&Contact3> = contacts
-            .iter()
-            .filter(|c| instruments[c.instrument].drives_kappa)
-            .collect();
-        if !driving.is_empty() {
-            had_driving = true;
-        }
-        if s.switching && next.kappa == Kappa::Loading && had_driving {
-            let switch = match s.kappa_rule {
-                KappaRule::AllLost => driving.is_empty(),
-                KappaRule::Unloading => {
-                    driving.is_empty()
-                        || driving.iter().all(|c| {
-                            let inst = &instruments[c.instrument];
-                            let [_, v, _] = inst.point_motion(&c.q, next.t);
-                            v.dot(&(inst.pose(next.t).rot * c.n)) < 0.0
-                        })
-                }
-            };
-            if switch {
-                next.kappa = Kappa::Unloading;
-                kappa_switch = Some(next.t);
-                kappa_switches += 1;
-                h_max = max_step(Kappa::Unloading);
-            }
-        }
-        // samples (linear interpolation between step ends)
-        loop {
-            let ts = next_sample as f64 * setup.sample_interval;
-            if ts > next.t + 1e-12 || ts > t_end + 1e-12 {
-                break;
-            }
-            let w = if next.t > prev_t {
-                (ts - prev_t) / (next.t - prev_t)
-            } else {
-                1.0
-            };
-            res_t.push(ts);
-            res_fb.push(prev_fb + w * (fb - prev_fb));
-            res_fi.push(
-                (0..ni)
-                    .map(|i| {
-                        std::array::from_fn(|k| prev_fi[i][k] + w * (fi[i][k] - prev_fi[i][k]))
-                    })
-                    .collect(),
-            );
-            res_cc.push(counts.clone());
-            res_pose.push(pose_row(ts));
-            next_sample += 1;
-        }
-        prev_t = next.t;
-        prev_fb = fb;
-        prev_fi = fi;
-        state = next;
-        since_growth += 1;
-        if since_growth >= 2 && h_cur < h_max {
-            h_cur = (2.0 * h_cur).min(h_max);
-            since_growth = 0;
-        }
-        if at_event {
-            let te = events[ev_idx];
-            ev_idx = (ev_idx + 1).min(events.len() - 1);
-            if setup.extra_instants.iter().any(|&x| (x - te).abs() < 1e-12) {
-                snapshots.push((format!("t={te}"), te, model.positions(&state.u)));
-            }
-        }
-        let frac = state.t / t_end;
-        if frac - last_progress > 0.01 {
-            progress(frac);
-            last_progress = frac;
-        }
-    }
-    if res_t.last().is_some_and(|&t| t < t_end - 1e-9) {
-        res_t.push(t_end);
-        res_fb.push(prev_fb);
-        res_fi.push(prev_fi.clone());
-        res_cc.push(res_cc.last().cloned().unwrap_or_default());
-        res_pose.push(pose_row(t_end));
-    }
-    snapshots.push(("final".into(), t_end, model.positions(&state.u)));
-    progress(1.0);
+    let r = run_contact_scene(
+        &setup.model,
+        &setup.instruments,
+        &[],
+        &scene3d_params(setup),
+        progress,
+    )?;
     Ok(Scene3dResult {
-        t: res_t,
-        bottom_force: res_fb,
-        instrument_forces: res_fi,
-        contact_counts: res_cc,
-        poses: res_pose,
-        snapshots,
-        onset,
-        loss,
-        events: ev_log,
-        kappa_switch,
-        kappa_switches,
-        max_penetration: max_pen,
-        steps,
-        solves,
-        final_state: state,
-        wall_time: start.elapsed().as_secs_f64(),
+        t: r.t,
+        bottom_force: r.bottom_force,
+        instrument_forces: r
+            .instrument_forces
+            .iter()
+            .map(|row| row.iter().map(|v| row6(v)).collect())
+            .collect(),
+        contact_counts: r.contact_counts,
+        poses: r
+            .poses
+            .iter()
+            .map(|row| row.iter().map(|v| row6(v)).collect())
+            .collect(),
+        snapshots: r
+            .snapshots
+            .into_iter()
+            .map(|s| (s.label, s.t, s.positions))
+            .collect(),
+        onset: r.onset,
+        loss: r.loss,
+        events: r.events,
+        kappa_switch: r.kappa_switch,
+        kappa_switches: r.kappa_switches,
+        max_penetration: r.max_penetration,
+        steps: r.steps,
+        solves: r.solves,
+        final_state: r.final_state,
+        wall_time: r.wall_time,
     })
 }
 

@@ -169,7 +169,10 @@ pub fn run_model<const D: usize>(
     trial: &ResolvedTrial,
     model: FeModel<D>,
     progress: impl FnMut(f64),
-) -> Result<TrialRun<D>, RunError> {
+) -> Result<TrialRun<D>, RunError>
+where
+    crate::world::Dim<D>: crate::world::DimOps<D>,
+{
     let c = &trial.config;
     let start = Instant::now();
     let result = run_protocol(

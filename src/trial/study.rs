@@ -1,11 +1,11 @@
 //! Studies: the thesis's strain-measure comparisons of 3.2.3 run from a TOML
 //! file — the push-and-roll scene (Figs. 3.6, 3.7) and the displacement and
-//! force sweeps (Figs. 3.4, 3.5) of [`crate::fem::scenes`]. Each writes
+//! force sweeps (Figs. 3.4, 3.5) of [`crate::scenario::study`]. Each writes
 //! `summary.json`, a CSV of its figures and SVG pictures.
 
 use super::config::{MaterialConfig, TrialError};
 use super::output::{write_atomic, RunError};
-use crate::fem::scenes::{displacement_sweep, force_sweep, push_and_roll, PushRollSpec, SweepSpec};
+use crate::scenario::study::{displacement_sweep, force_sweep, push_and_roll, PushRollSpec, SweepSpec};
 use crate::fem::StrainMeasure;
 use crate::output::plot::{write_line_plot, write_shapes_plot, LinePlot, Series};
 use serde::Deserialize;
@@ -118,7 +118,7 @@ pub fn run_study_file(path: &Path, out: &Path) -> Result<(Value, Vec<PathBuf>), 
             };
             let strain = s.strain.unwrap_or_default();
             let r = push_and_roll(strain, &spec).map_err(|e| perr(&file, e))?;
-            let mut csv = String::from("t,area,area_ratio,rotation\n");
+            let mut csv = String::from("t,area,instrument_fx,instrument_fy\n");
             for h in &r.history {
                 csv.push_str(&format!("{},{},{},{}\n", h[0], h[1], h[2], h[3]));
             }

@@ -1,7 +1,7 @@
-//! Scenes of thesis 3.2.3 and the 3D slab used by trials and benchmarks:
+//! Studies of thesis 3.2.3 and the 3D slab used by trials and benchmarks:
 //! the push-and-roll scene (Figs. 3.6, 3.7), the displacement and force
 //! sweeps (Figs. 3.4, 3.5), the sweets material 1 slab in 3D, and the 3D
-//! benchmark.
+//! benchmark. Each drives a [`World`] with a fixed-step [`Clock`].
 //!
 //! **Kinematic contact.** The contact issue is not part of this module: in
 //! the push-and-roll scene the nodes under the instrument are *prescribed* to
@@ -13,25 +13,22 @@
 
 #![allow(clippy::needless_range_loop)]
 
-use super::{
-    ConstraintSet, FeModel, ImplicitSolver, ModelError, ModelOptions, State, StrainMeasure,
-    Trajectory,
-};
-use crate::linalg::LinalgError;
+use crate::fem::{FeModel, ModelError, ModelOptions, StrainMeasure, Trajectory};
 use crate::material::{FiveElement, Kappa, MaterialPresets, PlaneMode};
+use crate::scenario::protocol::{run_protocol, ProtocolError};
+use crate::trial::protocol::{IntegratorSettings, ProtocolSpec, PushMode};
+use crate::world::{Clock, ContactSettings, Dim, DimOps, StepInputs, StepOutput, World, WorldError};
+use crate::contact::kappa::KappaControl;
 use crate::mesh::box3d::box_tets;
 use crate::mesh::polygon::{mesh_polygon, Outline, PolygonMeshOptions};
 use crate::mesh::structured::{rectangle, DiagonalPattern};
 use crate::mesh::{Mesh, MeshError};
-use crate::trial::protocol::{
-    run_protocol, IntegratorSettings, ProtocolError, ProtocolSpec, PushMode,
-};
 use nalgebra::{SVector, Vector2};
 use std::time::Instant;
 
 /// Failure of a scene.
 #[derive(Debug, thiserror::Error)]
-pub enum SceneError {
+pub enum StudyError {
     #[error("scene mesh: {0}")]
     Mesh(#[from] MeshError),
     #[error("scene model: {0}")]
@@ -41,58 +38,58 @@ pub enum SceneError {
         field: &'static str,
         message: String,
     },
-    #[error("linear solve failed at t = {t} s: {source}")]
-    Solve {
-        t: f64,
-        #[source]
-        source: LinalgError,
-    },
-    #[error("the simulation diverged at t = {0} s (non-finite state or Newton failure); use a smaller dt")]
-    Diverged(f64),
+    #[error(transparent)]
+    World(#[from] WorldError),
     #[error("protocol: {0}")]
     Protocol(#[from] ProtocolError),
     #[error("material preset: {0}")]
     Preset(String),
 }
 
-#[allow(clippy::too_many_arguments)]
-/// Steps the implicit solver with a fixed step `dt` from `state.t` to `t_to`,
-/// calling `each(state, multipliers)` after every step.
+/// Steps `world` with the fixed step `dt` up to `t_to` (landing on it),
+/// calling `each(world, output)` after every step.
 fn advance<const D: usize>(
-    model: &FeModel<D>,
-    solver: &mut ImplicitSolver,
-    cons: &ConstraintSet,
-    state: &mut State,
+    world: &mut World<D>,
     t_to: f64,
     dt: f64,
-    f_ext: &[f64],
-    mut each: impl FnMut(&State, &[f64]),
-) -> Result<(), SceneError> {
-    while state.t < t_to - 1e-12 {
-        let mut h = dt.min(t_to - state.t);
-        if t_to - state.t - h < 1e-9 * dt {
-            h = t_to - state.t;
-        }
-        let (mut next, rep) = solver
-            .step(model, cons, state, h, f_ext)
-            .map_err(|source| SceneError::Solve { t: state.t, source })?;
-        if !rep.newton_converged || !next.u.iter().all(|x| x.is_finite()) {
-            return Err(SceneError::Diverged(next.t));
-        }
-        if (next.t - t_to).abs() < 1e-9 * dt {
-            next.t = t_to;
-        }
-        *state = next;
-        each(state, &rep.multipliers);
+    mut each: impl FnMut(&World<D>, &StepOutput<D>),
+) -> Result<(), StudyError>
+where
+    Dim<D>: DimOps<D>,
+{
+    let mut clock = Clock::new(t_to, [], dt, dt, false);
+    while !clock.done(world.time()) {
+        let plan = clock.plan(world.time());
+        let out = world.step(
+            plan.h,
+            &StepInputs {
+                t_end: plan.lands_on,
+                ..StepInputs::default()
+            },
+        )?;
+        clock.advance(&plan);
+        each(world, &out);
     }
     Ok(())
 }
 
-fn positive(field: &'static str, v: f64) -> Result<(), SceneError> {
+/// A world without instruments whose κ the study switches.
+fn kinematic_world<const D: usize>(model: &FeModel<D>, fix_bottom: bool) -> World<D>
+where
+    Dim<D>: DimOps<D>,
+{
+    let settings = ContactSettings {
+        kappa: KappaControl::Manual,
+        ..ContactSettings::default()
+    };
+    World::new(model.clone(), fix_bottom, Vec::new(), Vec::new(), settings)
+}
+
+fn positive(field: &'static str, v: f64) -> Result<(), StudyError> {
     if v > 0.0 && v.is_finite() {
         Ok(())
     } else {
-        Err(SceneError::Option {
+        Err(StudyError::Option {
             field,
             message: format!("must be > 0 and finite, got {v}"),
         })
@@ -159,7 +156,7 @@ impl Default for PushRollSpec {
 }
 
 impl PushRollSpec {
-    pub fn validate(&self) -> Result<(), SceneError> {
+    pub fn validate(&self) -> Result<(), StudyError> {
         positive("radius", self.radius)?;
         positive("thickness", self.thickness)?;
         positive("density", self.density)?;
@@ -168,7 +165,7 @@ impl PushRollSpec {
         positive("dt", self.dt)?;
         for (f, v) in [("t_roll", self.t_roll), ("t_recover", self.t_recover)] {
             if !(v >= 0.0 && v.is_finite()) {
-                return Err(SceneError::Option {
+                return Err(StudyError::Option {
                     field: f,
                     message: format!("must be >= 0 s, got {v}"),
                 });
@@ -176,25 +173,25 @@ impl PushRollSpec {
         }
         let a = self.contact_half_angle_deg;
         if !(a > 0.0 && a < 90.0) {
-            return Err(SceneError::Option {
+            return Err(StudyError::Option {
                 field: "contact_half_angle_deg",
                 message: format!("must be in (0, 90) degrees, got {a}"),
             });
         }
         if self.segments < 8 {
-            return Err(SceneError::Option {
+            return Err(StudyError::Option {
                 field: "segments",
                 message: format!("must be >= 8, got {}", self.segments),
             });
         }
         let f = self.max_area_fraction;
         if !(f > 0.0 && f < 1.0) {
-            return Err(SceneError::Option {
+            return Err(StudyError::Option {
                 field: "max_area_fraction",
                 message: format!("must be in (0, 1), got {f}"),
             });
         }
-        self.material.validate().map_err(|e| SceneError::Option {
+        self.material.validate().map_err(|e| StudyError::Option {
             field: "material",
             message: e.to_string(),
         })
@@ -228,11 +225,25 @@ pub struct PushRollResult {
     pub steps: usize,
 }
 
+/// Area-weighted mean rotation (rad, counter-clockwise +) of the elements
+/// (polar decomposition of F).
+pub fn mean_rotation(model: &FeModel<2>, u: &[f64]) -> f64 {
+    model
+        .elements
+        .iter()
+        .map(|el| {
+            let rr = crate::fem::polar_rotation(&el.deformation_gradient(u));
+            rr[(1, 0)].atan2(rr[(0, 0)]) * el.weight
+        })
+        .sum::<f64>()
+        / model.elements.iter().map(|e| e.weight).sum::<f64>()
+}
+
 /// Runs the push-and-roll scene with kinematic contact (module docs).
 pub fn push_and_roll(
     strain: StrainMeasure,
     spec: &PushRollSpec,
-) -> Result<PushRollResult, SceneError> {
+) -> Result<PushRollResult, StudyError> {
     spec.validate()?;
     let r = spec.radius;
     let outline = Outline::circle(Vector2::new(0.0, r), r, spec.segments)?;
@@ -267,89 +278,49 @@ pub fn push_and_roll(
         }
     }
     if driven.is_empty() || floor.is_empty() {
-        return Err(SceneError::Option {
+        return Err(StudyError::Option {
             field: "contact_half_angle_deg",
             message: "selects no boundary node; use a larger angle or more segments".into(),
         });
     }
-    let mut cons = ConstraintSet::new();
-    let g_floor = cons.group("floor");
-    let g_tool = cons.group("instrument");
+    let mut world = kinematic_world(&model, false);
+    world.set_external_load(vec![0.0; model.n_dofs()])?;
     for &n in &floor {
         for k in 0..2 {
-            cons.prescribe(n * 2 + k, Trajectory::constant(0.0), g_floor);
+            world.prescribe(n * 2 + k, Trajectory::constant(0.0), "floor");
         }
     }
     let (v, tp, tr) = (spec.speed, spec.t_push, spec.t_roll);
     for &n in &driven {
-        cons.prescribe(n * 2, Trajectory::ramp_hold(0.0, -v, tp, tp + tr), g_tool);
-        cons.prescribe(n * 2 + 1, Trajectory::ramp_hold(0.0, -v, 0.0, tp), g_tool);
+        world.prescribe(n * 2, Trajectory::ramp_hold(0.0, -v, tp, tp + tr), "instrument");
+        world.prescribe(n * 2 + 1, Trajectory::ramp_hold(0.0, -v, 0.0, tp), "instrument");
     }
-    let f_ext = vec![0.0; model.n_dofs()];
-    let mut solver = ImplicitSolver::new();
-    let mut state = State::rest(model.n_dofs(), model.n_elements(), FeModel::<2>::NV);
-    let area0 = model.deformed_measure(&state.u);
+    let g_tool = world.group("instrument").expect("instrument group");
+    let area0 = model.deformed_measure(&world.state().u);
     let mut history = vec![[0.0, area0, 0.0, 0.0]];
-    let mut shapes = vec![("initial".to_string(), 0.0, model.positions(&state.u))];
+    let mut shapes = vec![("initial".to_string(), 0.0, world.positions())];
     let mut steps = 0usize;
     let mut area_max = area0;
-    let mut record = |model: &FeModel<2>, cons: &ConstraintSet, s: &State, mult: &[f64]| {
-        let a = model.deformed_measure(&s.u);
+    let mut record = |w: &World<2>, out: &StepOutput<2>| {
+        let a = model.deformed_measure(&w.state().u);
         area_max = area_max.max(a);
-        let f = cons.group_forces(2, mult);
-        let ft = f.get(g_tool).cloned().unwrap_or(vec![0.0, 0.0]);
-        history.push([s.t, a, ft[0], ft[1]]);
+        let ft = out.group_forces.get(g_tool).cloned().unwrap_or(vec![0.0, 0.0]);
+        history.push([w.time(), a, ft[0], ft[1]]);
         steps += 1;
     };
-    advance(
-        &model,
-        &mut solver,
-        &cons,
-        &mut state,
-        tp,
-        spec.dt,
-        &f_ext,
-        |s, m| record(&model, &cons, s, m),
-    )?;
-    let area_pushed = model.deformed_measure(&state.u);
-    shapes.push(("pushed".into(), state.t, model.positions(&state.u)));
-    advance(
-        &model,
-        &mut solver,
-        &cons,
-        &mut state,
-        tp + tr,
-        spec.dt,
-        &f_ext,
-        |s, m| record(&model, &cons, s, m),
-    )?;
-    let area_rolled = model.deformed_measure(&state.u);
-    let rotation_rolled = model
-        .elements
-        .iter()
-        .map(|el| {
-            let rr = super::polar_rotation(&el.deformation_gradient(&state.u));
-            rr[(1, 0)].atan2(rr[(0, 0)]) * el.weight
-        })
-        .sum::<f64>()
-        / model.elements.iter().map(|e| e.weight).sum::<f64>();
-    shapes.push(("rolled".into(), state.t, model.positions(&state.u)));
-    let mut cons2 = cons.clone();
-    cons2.remove_group(g_tool);
-    state.kappa = Kappa::Unloading;
+    advance(&mut world, tp, spec.dt, &mut record)?;
+    let area_pushed = model.deformed_measure(&world.state().u);
+    shapes.push(("pushed".into(), world.time(), world.positions()));
+    advance(&mut world, tp + tr, spec.dt, &mut record)?;
+    let area_rolled = model.deformed_measure(&world.state().u);
+    let rotation_rolled = mean_rotation(&model, &world.state().u);
+    shapes.push(("rolled".into(), world.time(), world.positions()));
+    world.remove_group("instrument");
+    world.set_kappa(Kappa::Unloading);
     let t_end = tp + tr + spec.t_recover;
-    advance(
-        &model,
-        &mut solver,
-        &cons2,
-        &mut state,
-        t_end,
-        spec.dt,
-        &f_ext,
-        |s, m| record(&model, &cons2, s, m),
-    )?;
-    let area_final = model.deformed_measure(&state.u);
-    shapes.push(("final".into(), state.t, model.positions(&state.u)));
+    advance(&mut world, t_end, spec.dt, &mut record)?;
+    let area_final = model.deformed_measure(&world.state().u);
+    shapes.push(("final".into(), world.time(), world.positions()));
     Ok(PushRollResult {
         strain,
         area_initial: area0,
@@ -417,20 +388,20 @@ impl Default for SweepSpec {
 }
 
 impl SweepSpec {
-    fn model(&self, strain: StrainMeasure) -> Result<FeModel<2>, SceneError> {
+    fn model(&self, strain: StrainMeasure) -> Result<FeModel<2>, StudyError> {
         positive("size", self.size)?;
         positive("thickness", self.thickness)?;
         positive("density", self.density)?;
         positive("t_load", self.t_load)?;
         positive("dt", self.dt)?;
         if self.divisions < 2 || self.divisions % 2 != 0 {
-            return Err(SceneError::Option {
+            return Err(StudyError::Option {
                 field: "divisions",
                 message: format!("must be even and >= 2, got {}", self.divisions),
             });
         }
         if self.pushed_nodes == 0 {
-            return Err(SceneError::Option {
+            return Err(StudyError::Option {
                 field: "pushed_nodes",
                 message: "must be >= 1".into(),
             });
@@ -479,10 +450,9 @@ pub fn displacement_sweep(
     strain: StrainMeasure,
     spec: &SweepSpec,
     displacements: &[f64],
-) -> Result<Vec<SweepPoint>, SceneError> {
+) -> Result<Vec<SweepPoint>, StudyError> {
     let model = spec.model(strain)?;
     let top = model.mesh.node_set("top").to_vec();
-    let bottom = model.mesh.node_set("bottom").to_vec();
     let xc = 0.5 * spec.size;
     let mut by_dist = top.clone();
     by_dist.sort_by(|&a, &b| {
@@ -495,60 +465,26 @@ pub fn displacement_sweep(
     let mut out = Vec::new();
     for &d in displacements {
         positive("displacement", d)?;
-        let mut cons = ConstraintSet::new();
-        let gb = cons.group("bottom");
-        let gp = cons.group("pusher");
-        for &n in &bottom {
-            cons.prescribe(n * 2, Trajectory::constant(0.0), gb);
-            cons.prescribe(n * 2 + 1, Trajectory::constant(0.0), gb);
-        }
+        let mut world = kinematic_world(&model, true);
+        world.set_external_load(vec![0.0; model.n_dofs()])?;
         for &n in &pushed {
-            cons.prescribe(n * 2, Trajectory::constant(0.0), gp);
-            cons.prescribe(
+            world.prescribe(n * 2, Trajectory::constant(0.0), "pusher");
+            world.prescribe(
                 n * 2 + 1,
                 Trajectory::ramp_hold(0.0, -d / spec.t_load, 0.0, spec.t_load),
-                gp,
+                "pusher",
             );
         }
-        let f = vec![0.0; model.n_dofs()];
-        let mut solver = ImplicitSolver::new();
-        let mut st = State::rest(model.n_dofs(), model.n_elements(), FeModel::<2>::NV);
         let mut fb = 0.0;
-        advance(
-            &model,
-            &mut solver,
-            &cons,
-            &mut st,
-            spec.t_load,
-            spec.dt,
-            &f,
-            |_, m| {
-                fb = cons.group_forces(2, m)[gb][1];
-            },
-        )?;
+        advance(&mut world, spec.t_load, spec.dt, |w, out| {
+            fb = w.bottom_force(out);
+        })?;
         let t_rel = spec.t_load + spec.t_hold;
-        advance(
-            &model,
-            &mut solver,
-            &cons,
-            &mut st,
-            t_rel,
-            spec.dt,
-            &f,
-            |_, _| {},
-        )?;
-        cons.remove_group(gp);
-        st.kappa = Kappa::Unloading;
-        advance(
-            &model,
-            &mut solver,
-            &cons,
-            &mut st,
-            t_rel + spec.t_recover,
-            spec.dt,
-            &f,
-            |_, _| {},
-        )?;
+        advance(&mut world, t_rel, spec.dt, |_, _| {})?;
+        world.remove_group("pusher");
+        world.set_kappa(Kappa::Unloading);
+        advance(&mut world, t_rel + spec.t_recover, spec.dt, |_, _| {})?;
+        let st = world.state();
         out.push(SweepPoint {
             input: d,
             loaded_output: fb,
@@ -565,54 +501,30 @@ pub fn force_sweep(
     strain: StrainMeasure,
     spec: &SweepSpec,
     forces: &[f64],
-) -> Result<Vec<SweepPoint>, SceneError> {
+) -> Result<Vec<SweepPoint>, StudyError> {
     let model = spec.model(strain)?;
-    let bottom = model.mesh.node_set("bottom").to_vec();
     let corner = *model
         .mesh
         .node_set("top")
         .iter()
         .max_by(|&&a, &&b| model.mesh.nodes[a][0].total_cmp(&model.mesh.nodes[b][0]))
-        .ok_or(SceneError::Option {
+        .ok_or(StudyError::Option {
             field: "divisions",
             message: "no top node".into(),
         })?;
     let mut out = Vec::new();
     for &force in forces {
         positive("force", force)?;
-        let mut cons = ConstraintSet::new();
-        let gb = cons.group("bottom");
-        for &n in &bottom {
-            cons.prescribe(n * 2, Trajectory::constant(0.0), gb);
-            cons.prescribe(n * 2 + 1, Trajectory::constant(0.0), gb);
-        }
+        let mut world = kinematic_world(&model, true);
         let mut f = vec![0.0; model.n_dofs()];
         f[corner * 2 + 1] = force;
-        let mut solver = ImplicitSolver::new();
-        let mut st = State::rest(model.n_dofs(), model.n_elements(), FeModel::<2>::NV);
-        advance(
-            &model,
-            &mut solver,
-            &cons,
-            &mut st,
-            spec.t_load,
-            spec.dt,
-            &f,
-            |_, _| {},
-        )?;
-        let loaded = st.u[corner * 2 + 1];
-        let zero = vec![0.0; model.n_dofs()];
-        st.kappa = Kappa::Unloading;
-        advance(
-            &model,
-            &mut solver,
-            &cons,
-            &mut st,
-            spec.t_load + spec.t_recover,
-            spec.dt,
-            &zero,
-            |_, _| {},
-        )?;
+        world.set_external_load(f)?;
+        advance(&mut world, spec.t_load, spec.dt, |_, _| {})?;
+        let loaded = world.state().u[corner * 2 + 1];
+        world.set_external_load(vec![0.0; model.n_dofs()])?;
+        world.set_kappa(Kappa::Unloading);
+        advance(&mut world, spec.t_load + spec.t_recover, spec.dt, |_, _| {})?;
+        let st = world.state();
         out.push(SweepPoint {
             input: force,
             loaded_output: loaded,
@@ -655,7 +567,7 @@ pub fn slab_3d(
     divisions: [usize; 3],
     material: FiveElement,
     strain: StrainMeasure,
-) -> Result<FeModel<3>, SceneError> {
+) -> Result<FeModel<3>, StudyError> {
     positive("mass", mass)?;
     let mesh = box_tets(
         size[0],
@@ -678,11 +590,11 @@ pub fn slab_3d(
 pub fn sweets1_slab(
     divisions: [usize; 3],
     strain: StrainMeasure,
-) -> Result<FeModel<3>, SceneError> {
+) -> Result<FeModel<3>, StudyError> {
     let presets = MaterialPresets::shipped();
     let p = presets
         .get("sweets-1-dual")
-        .map_err(|e| SceneError::Preset(e.to_string()))?;
+        .map_err(|e| StudyError::Preset(e.to_string()))?;
     slab_3d(SWEETS1_SIZE, SWEETS1_MASS, divisions, p.params, strain)
 }
 
@@ -724,7 +636,7 @@ pub fn bench_3d_slab(
     strain: StrainMeasure,
     divisions: [usize; 3],
     t_hold: Option<f64>,
-) -> Result<BenchFigures, SceneError> {
+) -> Result<BenchFigures, StudyError> {
     let model = sweets1_slab(divisions, strain)?;
     let mut spec = sweets1_protocol();
     if let Some(t) = t_hold {

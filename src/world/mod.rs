@@ -1,0 +1,861 @@
+//! The one simulation: a [`World<D>`] (D = 2 or 3) holds the FE model, its
+//! state, the constraints, the instruments with their motions, the contact
+//! set and the κ state, and advances by one explicit call,
+//! [`World::step`]`(h, &inputs)`. Whoever owns the loop — a scenario with
+//! its [`clock::Clock`], a test, a physics thread of the ROS node, a rapier
+//! hand — calls it; nothing in it owns time.
+//!
+//! One step t_n → t_{n+1} = t_n + h (implicit solver, constraints exact at
+//! t_{n+1}):
+//!
+//! 1. instruments whose pose is set in `inputs` take it for t_{n+1} (others
+//!    follow their scripted path);
+//! 2. solve with the current rows (fixed bottom, layer interfaces, kinematic
+//!    groups, contacts);
+//! 3. **loss** (4.2.1.3): a contact whose force on the object points into
+//!    the instrument (F·n < −`release_force`) is released; re-solve;
+//! 4. **onset** (4.2.1.1): every free node whose position at t_{n+1} lies in
+//!    an instrument (signed areas, Eq. 4.3, in 2D; signed volumes in 3D;
+//!    AABB broad phase) starts contact at the point where its motion relative
+//!    to the instrument entered it (else the nearest boundary point), and D
+//!    rows make it follow that point ([`ContactLaw::Stick`]); re-solve. A
+//!    `remesh` instrument touching for the first time first has its vertices
+//!    inside the object inserted as nodes (4.2.2, 2D only);
+//! 5. repeat 3–4 until nothing changes (at most `max_iterations`);
+//! 6. κ switch by the rule (Eq. 4.5), forces and wrenches.
+//!
+//! Contact rows are solved by superposition of cached unit responses on the
+//! base system when the step is linear (Cauchy strain, implicit
+//! integrator), else they are put into the KKT system; both give the same
+//! solution. A Newton iteration that does not converge is an error.
+
+pub mod clock;
+pub mod dim;
+mod superpose;
+
+pub use clock::{Clock, PlannedStep, Sampler};
+pub use dim::{Dim, DimOps};
+
+use crate::contact::contacts::{Contact, ContactEvent, ContactEventKind, RemeshEvent};
+use crate::contact::kappa::{KappaControl, KappaRule, KappaState};
+use crate::contact::law::ContactLaw;
+use crate::contact::motion::{Motion, RigidPose};
+use crate::contact::remesh::{RemeshError, RemeshOptions};
+use crate::contact::shape::ContactShape;
+use crate::fem::{ConstraintSet, FeModel, ImplicitSolver, Rk4Solver, State, Trajectory};
+use crate::linalg::LinalgError;
+use crate::material::Kappa;
+use nalgebra::{SVector, Vector3};
+use std::time::Instant;
+use superpose::Superposition;
+
+/// The instrument type of dimension D.
+pub type InstrumentOf<const D: usize> = <Dim<D> as DimOps<D>>::Instrument;
+
+/// Failures of a step.
+#[derive(Debug, thiserror::Error)]
+pub enum WorldError {
+    #[error("linear solve failed at t = {t} s: {source}")]
+    Solve {
+        t: f64,
+        #[source]
+        source: LinalgError,
+    },
+    #[error("the simulation diverged at t = {t} s (non-finite state); use a smaller dt")]
+    Diverged { t: f64 },
+    #[error("the Newton iteration of the step ending at t = {t} s did not converge in {iterations} iterations (constraint residual {residual:e} m); use a smaller dt")]
+    NewtonNotConverged {
+        t: f64,
+        iterations: usize,
+        residual: f64,
+    },
+    #[error("at t = {t} s: {source}")]
+    Remesh {
+        t: f64,
+        #[source]
+        source: RemeshError,
+    },
+    #[error("step input: {0}")]
+    Input(String),
+}
+
+/// The time integrator of a world.
+pub enum Integrator {
+    /// Backward Euler + exact exponential branch update, exact constraints.
+    Implicit(ImplicitSolver),
+    /// Classical Runge–Kutta with constraint stabilization (no contacts).
+    Rk4(Rk4Solver),
+}
+
+impl Integrator {
+    fn step<const D: usize>(
+        &mut self,
+        model: &FeModel<D>,
+        cons: &ConstraintSet,
+        state: &State,
+        h: f64,
+        f_ext: &[f64],
+    ) -> Result<(State, crate::fem::StepReport), LinalgError> {
+        match self {
+            Integrator::Implicit(s) => s.step(model, cons, state, h, f_ext),
+            Integrator::Rk4(s) => s.step(model, cons, state, h, f_ext),
+        }
+    }
+
+    /// Factorizations performed so far (implicit only).
+    pub fn factorizations(&self) -> usize {
+        match self {
+            Integrator::Implicit(s) => s.factorizations,
+            Integrator::Rk4(_) => 0,
+        }
+    }
+}
+
+/// Contact settings of a world.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ContactSettings {
+    /// A contact is released when F·n < −release_force (N), ≥ 0. Default 0.
+    pub release_force: f64,
+    /// Solve / release / onset passes per step, ≥ 2. Default 30.
+    pub max_iterations: usize,
+    /// Who switches κ. Default the contacts, by Eq. 4.5.
+    pub kappa: KappaControl,
+    /// The contact law. Default sticking.
+    pub law: ContactLaw,
+    /// Narrow-area remeshing options (2D).
+    pub remesh: RemeshOptions,
+}
+
+impl Default for ContactSettings {
+    fn default() -> Self {
+        Self {
+            release_force: 0.0,
+            max_iterations: 30,
+            kappa: KappaControl::Contact(KappaRule::AllLost),
+            law: ContactLaw::Stick,
+            remesh: RemeshOptions::default(),
+        }
+    }
+}
+
+/// What the caller sets for one step.
+#[derive(Debug, Clone, Default)]
+pub struct StepInputs<const D: usize> {
+    /// (instrument index, pose X_WI and velocity at the end of the step):
+    /// replaces the scripted path of that instrument from this step on,
+    /// until set again or [`World::follow_script`] is called.
+    pub poses: Vec<(usize, RigidPose<D>)>,
+    /// Exact end time of the step, to land on an event without rounding
+    /// drift (must be within 1e-9 h of t + h). Default t + h.
+    pub t_end: Option<f64>,
+}
+
+/// Force and moment of one instrument on the object.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Wrench<const D: usize> {
+    /// Σ of its contact forces on the object (N).
+    pub force: SVector<f64, D>,
+    /// Σ (R q) × f about the instrument's reference point (N·m); 2D: z only.
+    pub moment: Vector3<f64>,
+    /// Nodes in contact.
+    pub contacts: usize,
+}
+
+/// What one step produces.
+#[derive(Debug, Clone)]
+pub struct StepOutput<const D: usize> {
+    /// End time of the step (s).
+    pub t: f64,
+    /// Force of each base constraint group on the object (N, per component;
+    /// indices of [`World::group`]).
+    pub group_forces: Vec<Vec<f64>>,
+    /// Per instrument.
+    pub wrenches: Vec<Wrench<D>>,
+    /// Onsets and losses of this step.
+    pub events: Vec<ContactEvent>,
+    /// Whether κ switched to −1 in this step.
+    pub kappa_switched: bool,
+    /// Remeshing done in this step.
+    pub remesh: Option<RemeshEvent>,
+    /// Largest depth of a node inside an instrument at the step end (m).
+    pub penetration: f64,
+    /// Largest |u_a − u_b| over the layer interface pairs (m).
+    pub interface_gap: f64,
+    /// Linear solves of this step.
+    pub solves: usize,
+    /// Newton iterations of this step (nonlinear strain measures).
+    pub newton_iterations: usize,
+}
+
+/// A simulated object with its constraints and instruments, stepped from
+/// outside.
+pub struct World<const D: usize>
+where
+    Dim<D>: DimOps<D>,
+{
+    model: FeModel<D>,
+    state: State,
+    f_ext: Vec<f64>,
+    fix_bottom: bool,
+    interface_pairs: Vec<(usize, usize)>,
+    /// Fixed bottom, interfaces, kinematic groups (contact rows excluded).
+    base: ConstraintSet,
+    /// base + contact rows (KKT mode only).
+    cons: ConstraintSet,
+    cons_valid: bool,
+    g_bottom: Option<usize>,
+    fixed: Vec<bool>,
+    instruments: Vec<InstrumentOf<D>>,
+    motion: Vec<Motion<D>>,
+    contacts: Vec<Contact<D>>,
+    settings: ContactSettings,
+    integrator: Integrator,
+    superpose: Option<Superposition>,
+    kappa: KappaState,
+    remeshed: Vec<bool>,
+    onset: Vec<Option<f64>>,
+    loss: Vec<Option<f64>>,
+    prev_counts: Vec<usize>,
+    steps: usize,
+    solves: usize,
+}
+
+const _: () = {
+    const fn assert_send<T: Send>() {}
+    assert_send::<World<2>>();
+    assert_send::<World<3>>();
+};
+
+impl<const D: usize> World<D>
+where
+    Dim<D>: DimOps<D>,
+{
+    /// A world at rest at t = 0: `model`, the bottom node set fixed if
+    /// `fix_bottom`, layer `interface_pairs` (u_a = u_b, 2D), `instruments`
+    /// on their scripted paths, the implicit integrator.
+    pub fn new(
+        model: FeModel<D>,
+        fix_bottom: bool,
+        interface_pairs: Vec<(usize, usize)>,
+        instruments: Vec<InstrumentOf<D>>,
+        settings: ContactSettings,
+    ) -> Self {
+        let state = State::rest(model.n_dofs(), model.n_elements(), FeModel::<D>::NV);
+        let f_ext = model.gravity_load();
+        let ni = instruments.len();
+        let mut w = Self {
+            model,
+            state,
+            f_ext,
+            fix_bottom,
+            interface_pairs,
+            base: ConstraintSet::new(),
+            cons: ConstraintSet::new(),
+            cons_valid: false,
+            g_bottom: None,
+            fixed: Vec::new(),
+            instruments,
+            motion: vec![Motion::Scripted; ni],
+            contacts: Vec::new(),
+            settings,
+            integrator: Integrator::Implicit(ImplicitSolver::new()),
+            superpose: None,
+            kappa: KappaState {
+                had_driving_contact: false,
+                switch_time: None,
+                switches: 0,
+            },
+            remeshed: vec![false; ni],
+            onset: vec![None; ni],
+            loss: vec![None; ni],
+            prev_counts: vec![0; ni],
+            steps: 0,
+            solves: 0,
+        };
+        w.build_base();
+        w.choose_solution();
+        w
+    }
+
+    /// Uses RK4 (ω = `omega` 1/s) instead of the implicit integrator; only
+    /// for worlds without instruments.
+    pub fn with_rk4(mut self, omega: f64) -> Self {
+        self.integrator = Integrator::Rk4(Rk4Solver::new(omega));
+        self.choose_solution();
+        self
+    }
+
+    fn choose_solution(&mut self) {
+        let linear = self.model.options.strain.is_linear();
+        self.superpose = (linear && matches!(self.integrator, Integrator::Implicit(_)))
+            .then(Superposition::default);
+    }
+
+    fn build_base(&mut self) {
+        let mut cons = ConstraintSet::new();
+        self.g_bottom = None;
+        self.fixed = vec![false; self.model.mesh.n_nodes()];
+        if self.fix_bottom {
+            let g = cons.group("bottom");
+            self.g_bottom = Some(g);
+            for &n in self.model.mesh.node_set("bottom") {
+                self.fixed[n] = true;
+                for k in 0..D {
+                    cons.prescribe(n * D + k, Trajectory::constant(0.0), g);
+                }
+            }
+        }
+        if !self.interface_pairs.is_empty() {
+            let g = cons.group("interface");
+            for &(a, b) in &self.interface_pairs {
+                for k in 0..D {
+                    cons.push(
+                        vec![(a * D + k, 1.0), (b * D + k, -1.0)],
+                        Trajectory::constant(0.0),
+                        g,
+                    );
+                }
+            }
+        }
+        for inst in &self.instruments {
+            cons.group(&format!("contact:{}", inst.name()));
+        }
+        // kinematic groups added by the driver survive a rebuild
+        for row in &self.base.rows {
+            let name = &self.base.groups[row.group];
+            if name != "bottom" && name != "interface" && !name.starts_with("contact:") {
+                let g = cons.group(name);
+                cons.push(row.terms.clone(), row.target.clone(), g);
+            }
+        }
+        self.base = cons;
+        self.cons_valid = false;
+    }
+
+    /// Prescribes `dof` (node · D + component) to follow `target` (m) in the
+    /// kinematic group `group` (created if new; e.g. a protocol's pusher).
+    pub fn prescribe(&mut self, dof: usize, target: Trajectory, group: &str) {
+        let g = self.base.group(group);
+        self.base.prescribe(dof, target, g);
+        self.cons_valid = false;
+    }
+
+    /// Removes every row of a kinematic group (e.g. release of a pusher).
+    pub fn remove_group(&mut self, group: &str) {
+        if let Some(g) = self.base.groups.iter().position(|n| n == group) {
+            self.base.remove_group(g);
+            self.cons_valid = false;
+        }
+    }
+
+    /// Index of a base constraint group ("bottom", "interface",
+    /// "contact:<name>", or a kinematic group), for
+    /// [`StepOutput::group_forces`].
+    pub fn group(&self, name: &str) -> Option<usize> {
+        self.base.groups.iter().position(|n| n == name)
+    }
+
+    /// Sets κ (e.g. −1 at a protocol's release, Eq. 2.31).
+    pub fn set_kappa(&mut self, kappa: Kappa) {
+        self.state.kappa = kappa;
+    }
+
+    /// Replaces the external load (N per dof; default gravity).
+    pub fn set_external_load(&mut self, f_ext: Vec<f64>) -> Result<(), WorldError> {
+        if f_ext.len() != self.model.n_dofs() {
+            return Err(WorldError::Input(format!(
+                "external load has {} entries, the model {} dofs",
+                f_ext.len(),
+                self.model.n_dofs()
+            )));
+        }
+        self.f_ext = f_ext;
+        Ok(())
+    }
+
+    /// Returns instrument `i` to its scripted path.
+    pub fn follow_script(&mut self, i: usize) {
+        if let Some(m) = self.motion.get_mut(i) {
+            *m = Motion::Scripted;
+        }
+    }
+
+    pub fn model(&self) -> &FeModel<D> {
+        &self.model
+    }
+    pub fn state(&self) -> &State {
+        &self.state
+    }
+    pub fn time(&self) -> f64 {
+        self.state.t
+    }
+    pub fn instruments(&self) -> &[InstrumentOf<D>] {
+        &self.instruments
+    }
+    pub fn contacts(&self) -> &[Contact<D>] {
+        &self.contacts
+    }
+    pub fn kappa_state(&self) -> &KappaState {
+        &self.kappa
+    }
+    /// Per instrument: first onset (s).
+    pub fn first_onsets(&self) -> &[Option<f64>] {
+        &self.onset
+    }
+    /// Per instrument: time its last contact was lost (None while touching
+    /// or never touched).
+    pub fn losses(&self) -> &[Option<f64>] {
+        &self.loss
+    }
+    pub fn steps(&self) -> usize {
+        self.steps
+    }
+    pub fn solves(&self) -> usize {
+        self.solves
+    }
+    pub fn factorizations(&self) -> usize {
+        self.integrator.factorizations()
+    }
+    /// Node positions x = X + u (m).
+    pub fn positions(&self) -> Vec<SVector<f64, D>> {
+        self.model.positions(&self.state.u)
+    }
+
+    /// Pose X_WI of instrument i at time t under its current motion.
+    pub fn pose(&self, i: usize, t: f64) -> RigidPose<D> {
+        match &self.motion[i] {
+            Motion::Scripted => self.instruments[i].scripted_pose(t),
+            Motion::Set(p) => *p,
+        }
+    }
+
+    fn point_motion(&self, i: usize, q: &SVector<f64, D>, t: f64) -> [SVector<f64, D>; 3] {
+        match &self.motion[i] {
+            Motion::Scripted => self.instruments[i].scripted_point_motion(q, t),
+            Motion::Set(p) => p.point_motion(q),
+        }
+    }
+
+    fn rebuild_cons(&mut self) {
+        let mut cons = self.base.clone();
+        if !self.contacts.is_empty() {
+            let groups: Vec<usize> = self
+                .instruments
+                .iter()
+                .map(|i| cons.group(&format!("contact:{}", i.name())))
+                .collect();
+            for c in &self.contacts {
+                for k in 0..D {
+                    cons.prescribe(
+                        c.node * D + k,
+                        Trajectory::constant(0.0),
+                        groups[c.instrument],
+                    );
+                }
+            }
+        }
+        self.cons = cons;
+        self.cons_valid = true;
+    }
+
+    /// Contact targets (dof, u at t1) of the current contacts.
+    fn targets(&self, t1: f64) -> Vec<(usize, f64)> {
+        let mut out = Vec::with_capacity(self.contacts.len() * D);
+        for c in &self.contacts {
+            let x = self.point_motion(c.instrument, &c.q, t1)[0];
+            let xr = self.model.mesh.nodes[c.node];
+            for k in 0..D {
+                out.push((c.node * D + k, x[k] - xr[k]));
+            }
+        }
+        out
+    }
+
+    /// One solve with the current contacts: (next, base multipliers, λ).
+    fn solve(
+        &mut self,
+        h: f64,
+        t1: f64,
+        x0: &mut Option<(State, Vec<f64>)>,
+        newton: &mut usize,
+    ) -> Result<(State, Vec<f64>, Vec<f64>), WorldError> {
+        let t = self.state.t;
+        let targets = self.targets(t1);
+        if let Some(sp) = self.superpose.as_mut() {
+            let Integrator::Implicit(solver) = &mut self.integrator else {
+                unreachable!("superposition needs the implicit integrator")
+            };
+            if x0.is_none() {
+                let (a, rep) = solver
+                    .step(&self.model, &self.base, &self.state, h, &self.f_ext)
+                    .map_err(|source| WorldError::Solve { t, source })?;
+                self.solves += 1;
+                *x0 = Some((a, rep.multipliers));
+            }
+            let (xs, ms) = x0.as_ref().expect("set above");
+            if targets.is_empty() {
+                return Ok((xs.clone(), ms.clone(), Vec::new()));
+            }
+            return sp
+                .contact_step(
+                    solver,
+                    &self.model,
+                    &self.base,
+                    &self.state,
+                    xs,
+                    ms,
+                    &targets,
+                    h,
+                )
+                .map_err(|source| WorldError::Solve { t, source });
+        }
+        if !self.cons_valid {
+            self.rebuild_cons();
+        }
+        let nb = self.base.len();
+        for (r, &(_, b)) in targets.iter().enumerate() {
+            self.cons.set_target(nb + r, Trajectory::constant(b));
+        }
+        let (next, rep) = self
+            .integrator
+            .step(&self.model, &self.cons, &self.state, h, &self.f_ext)
+            .map_err(|source| WorldError::Solve { t, source })?;
+        self.solves += 1;
+        *newton += rep.newton_iterations;
+        if !rep.newton_converged {
+            let residual = self
+                .cons
+                .residual(&next.u, t1)
+                .iter()
+                .fold(0.0f64, |a, r| a.max(r.abs()));
+            return Err(WorldError::NewtonNotConverged {
+                t: t1,
+                iterations: rep.newton_iterations,
+                residual,
+            });
+        }
+        let mut m = rep.multipliers;
+        let lambda = m.split_off(nb);
+        Ok((next, m, lambda))
+    }
+
+    /// Advances the world by one step of `h` seconds (module docs). On
+    /// error the world is left at the start of the step.
+    pub fn step(&mut self, h: f64, inputs: &StepInputs<D>) -> Result<StepOutput<D>, WorldError> {
+        if !(h > 0.0 && h.is_finite()) {
+            return Err(WorldError::Input(format!("step must be > 0 s, got {h}")));
+        }
+        let ni = self.instruments.len();
+        let t0 = self.state.t;
+        let t1 = t0 + h;
+        let t_out = match inputs.t_end {
+            Some(te) if (te - t1).abs() <= 1e-6 * h.max(1e-12) => te,
+            Some(te) => {
+                return Err(WorldError::Input(format!(
+                    "t_end = {te} s is not the end of a {h} s step from {t0} s"
+                )))
+            }
+            None => t1,
+        };
+        // poses at the start of the step, then the inputs for its end
+        let pose0: Vec<RigidPose<D>> = (0..ni).map(|i| self.pose(i, t0)).collect();
+        for (i, p) in &inputs.poses {
+            if *i >= ni {
+                return Err(WorldError::Input(format!(
+                    "instrument index {i} out of range ({ni} instruments)"
+                )));
+            }
+            self.motion[*i] = Motion::Set(*p);
+        }
+        let pose1: Vec<RigidPose<D>> = (0..ni).map(|i| self.pose(i, t1)).collect();
+
+        let mut out_events = Vec::new();
+        let mut remesh_event = None;
+        let mut released_now: Vec<usize> = Vec::new();
+        let mut iter = 0usize;
+        let mut newton = 0usize;
+        let solves0 = self.solves;
+        let mut x0: Option<(State, Vec<f64>)> = None;
+        let (mut next, base_mult, lambda) = loop {
+            iter += 1;
+            let (next, base_mult, lambda) = self.solve(h, t1, &mut x0, &mut newton)?;
+            if !next.u.iter().all(|x| x.is_finite()) {
+                return Err(WorldError::Diverged { t: t1 });
+            }
+            if iter >= self.settings.max_iterations || ni == 0 {
+                break (next, base_mult, lambda);
+            }
+            // losses
+            let mut keep = Vec::with_capacity(self.contacts.len());
+            let mut changed = false;
+            for (ci, c) in self.contacts.iter().enumerate() {
+                let f = SVector::<f64, D>::from_fn(|k, _| lambda[D * ci + k]);
+                let n = pose1[c.instrument].R_WI * c.n;
+                if !self
+                    .settings
+                    .law
+                    .keeps(f.dot(&n), self.settings.release_force)
+                {
+                    changed = true;
+                    released_now.push(c.node);
+                    out_events.push(ContactEvent {
+                        t: t1,
+                        node: c.node,
+                        instrument: c.instrument,
+                        kind: ContactEventKind::Loss,
+                    });
+                } else {
+                    keep.push(c.clone());
+                }
+            }
+            if changed {
+                self.contacts = keep;
+                self.cons_valid = false;
+                continue;
+            }
+            // onsets
+            let pos = self.model.positions(&next.u);
+            let mut in_contact = vec![false; self.model.mesh.n_nodes()];
+            for c in &self.contacts {
+                in_contact[c.node] = true;
+            }
+            let mut new_contacts = Vec::new();
+            let mut remesh_for: Option<usize> = None;
+            for (ii, inst) in self.instruments.iter().enumerate() {
+                let pose = &pose1[ii];
+                let (bl, bh) = inst.aabb(pose);
+                for (node, x) in pos.iter().enumerate() {
+                    if in_contact[node] || released_now.contains(&node) || self.fixed[node] {
+                        continue;
+                    }
+                    if (0..D).any(|k| x[k] < bl[k] || x[k] > bh[k]) {
+                        continue;
+                    }
+                    let q = pose.inverse_apply(x);
+                    if !inst.inside_local(&q) {
+                        continue;
+                    }
+                    if inst.remesh() && !self.remeshed[ii] {
+                        remesh_for = Some(ii);
+                        break;
+                    }
+                    let xp = self.model.mesh.nodes[node]
+                        + SVector::<f64, D>::from_fn(|k, _| self.state.u[node * D + k]);
+                    let q_prev = pose0[ii].inverse_apply(&xp);
+                    let (qb, n) = inst
+                        .entry_point(&q_prev, &q)
+                        .unwrap_or_else(|| inst.project_local(&q));
+                    in_contact[node] = true;
+                    new_contacts.push(Contact {
+                        node,
+                        instrument: ii,
+                        q: qb,
+                        n,
+                        onset: t1,
+                    });
+                }
+                if remesh_for.is_some() {
+                    break;
+                }
+            }
+            if let Some(ii) = remesh_for {
+                let started = Instant::now();
+                self.remeshed[ii] = true;
+                let inst = &self.instruments[ii];
+                let verts = inst.vertices_local();
+                let wv: Vec<SVector<f64, D>> = verts.iter().map(|q| pose1[ii].apply(q)).collect();
+                let before = self.model.mesh.n_nodes();
+                let r = <Dim<D> as DimOps<D>>::remesh(
+                    &self.model,
+                    &self.state,
+                    &pos,
+                    &wv,
+                    &self.settings.remesh,
+                )
+                .map_err(|source| WorldError::Remesh { t: t0, source })?;
+                if let Some(r) = r {
+                    let mut moved = Vec::new();
+                    for c in &self.contacts {
+                        if let Some(nn) = r.old_to_new[c.node] {
+                            moved.push(Contact {
+                                node: nn,
+                                ..c.clone()
+                            });
+                        }
+                    }
+                    for &(nn, k) in &r.inserted {
+                        if moved.iter().any(|c| c.node == nn) {
+                            continue;
+                        }
+                        moved.push(Contact {
+                            node: nn,
+                            instrument: ii,
+                            q: verts[k],
+                            n: <Dim<D> as DimOps<D>>::vertex_normal(&verts, k),
+                            onset: t1,
+                        });
+                        out_events.push(ContactEvent {
+                            t: t1,
+                            node: nn,
+                            instrument: ii,
+                            kind: ContactEventKind::Onset,
+                        });
+                    }
+                    let name = self.instruments[ii].name().to_string();
+                    self.contacts = moved;
+                    self.model = r.model;
+                    self.state = r.state;
+                    self.f_ext = self.model.gravity_load();
+                    remesh_event = Some(RemeshEvent {
+                        t: self.state.t,
+                        instrument: name,
+                        inserted: r.points,
+                        nodes_before: before,
+                        nodes_after: self.model.mesh.n_nodes(),
+                        wall_time: started.elapsed().as_secs_f64(),
+                    });
+                    if self.onset[ii].is_none() {
+                        self.onset[ii] = Some(t1);
+                    }
+                    self.prev_counts_resize();
+                    released_now.clear();
+                }
+                self.build_base();
+                if let Some(sp) = self.superpose.as_mut() {
+                    sp.reset();
+                }
+                x0 = None;
+                continue;
+            }
+            if !new_contacts.is_empty() {
+                for c in &new_contacts {
+                    out_events.push(ContactEvent {
+                        t: t1,
+                        node: c.node,
+                        instrument: c.instrument,
+                        kind: ContactEventKind::Onset,
+                    });
+                    if self.onset[c.instrument].is_none() {
+                        self.onset[c.instrument] = Some(t1);
+                    }
+                }
+                self.contacts.extend(new_contacts);
+                self.cons_valid = false;
+                continue;
+            }
+            break (next, base_mult, lambda);
+        };
+        self.steps += 1;
+        next.t = t_out;
+        let t = t_out;
+
+        // wrenches
+        let mut wrenches = vec![
+            Wrench {
+                force: SVector::<f64, D>::zeros(),
+                moment: Vector3::zeros(),
+                contacts: 0,
+            };
+            ni
+        ];
+        let pose_t: Vec<RigidPose<D>> = (0..ni).map(|i| self.pose(i, t)).collect();
+        for (ci, c) in self.contacts.iter().enumerate() {
+            let f = SVector::<f64, D>::from_fn(|k, _| lambda[D * ci + k]);
+            let arm = pose_t[c.instrument].R_WI * c.q;
+            let w = &mut wrenches[c.instrument];
+            w.force += f;
+            if D == 2 {
+                w.moment.z += arm[0] * f[1] - arm[1] * f[0];
+            } else {
+                let m = Vector3::new(arm[0], arm[1], arm[2])
+                    .cross(&Vector3::new(f[0], f[1], f[2]));
+                w.moment += m;
+            }
+            w.contacts += 1;
+        }
+        let group_forces = self.base.group_forces(D, &base_mult);
+        for ii in 0..ni {
+            let count = wrenches[ii].contacts;
+            if count == 0 && self.prev_counts[ii] > 0 {
+                self.loss[ii] = Some(t);
+            } else if count > 0 {
+                self.loss[ii] = None;
+            }
+            self.prev_counts[ii] = count;
+        }
+        // penetration and interface gap
+        let pos = self.model.positions(&next.u);
+        let mut penetration: f64 = 0.0;
+        for (ii, inst) in self.instruments.iter().enumerate() {
+            let (bl, bh) = inst.aabb(&pose_t[ii]);
+            for x in &pos {
+                if (0..D).all(|k| x[k] >= bl[k] && x[k] <= bh[k]) {
+                    penetration = penetration.max(inst.depth(&pose_t[ii], x));
+                }
+            }
+        }
+        let mut gap: f64 = 0.0;
+        for &(a, b) in &self.interface_pairs {
+            let d = (0..D)
+                .map(|k| (next.u[a * D + k] - next.u[b * D + k]).powi(2))
+                .sum::<f64>()
+                .sqrt();
+            gap = gap.max(d);
+        }
+        // κ (Eq. 4.5)
+        let mut kappa_switched = false;
+        if let KappaControl::Contact(rule) = self.settings.kappa {
+            let driving: Vec<&Contact<D>> = self
+                .contacts
+                .iter()
+                .filter(|c| self.instruments[c.instrument].drives_kappa())
+                .collect();
+            if !driving.is_empty() {
+                self.kappa.had_driving_contact = true;
+            }
+            if next.kappa == Kappa::Loading && self.kappa.had_driving_contact {
+                let switch = match rule {
+                    KappaRule::AllLost => driving.is_empty(),
+                    KappaRule::Unloading => {
+                        driving.is_empty()
+                            || driving.iter().all(|c| {
+                                let [_, v, _] = self.point_motion(c.instrument, &c.q, t);
+                                v.dot(&(pose_t[c.instrument].R_WI * c.n)) < 0.0
+                            })
+                    }
+                };
+                if switch {
+                    next.kappa = Kappa::Unloading;
+                    self.kappa.switch_time = Some(t);
+                    self.kappa.switches += 1;
+                    kappa_switched = true;
+                }
+            }
+        }
+        self.state = next;
+        Ok(StepOutput {
+            t,
+            group_forces,
+            wrenches,
+            events: out_events,
+            kappa_switched,
+            remesh: remesh_event,
+            penetration,
+            interface_gap: gap,
+            solves: self.solves - solves0,
+            newton_iterations: newton,
+        })
+    }
+
+    fn prev_counts_resize(&mut self) {
+        // counts are per instrument; nothing depends on the node count
+    }
+
+    /// Force of the fixed bottom on the object at the end of a step (N),
+    /// vertical component (compressive positive); 0 without a fixed bottom.
+    pub fn bottom_force(&self, out: &StepOutput<D>) -> f64 {
+        self.g_bottom
+            .map(|g| out.group_forces[g][D - 1])
+            .unwrap_or(0.0)
+    }
+}
