@@ -21,15 +21,20 @@ use super::model::FeModel;
 use super::state::{State, StepReport};
 use crate::linalg::{LinalgError, SparseLu, Triplets};
 use crate::material::Kappa;
-use std::rc::Rc;
+use std::sync::Arc;
 
 /// RK4 with constraint stabilization; caches the KKT factorization per
 /// constraint pattern.
 pub struct Rk4Solver {
     /// Baumgarte angular frequency ω (1/s), > 0; thesis and default: 2000.
     pub omega: f64,
-    cache: Option<(u64, Rc<SparseLu>)>,
+    cache: Option<(u64, Arc<SparseLu>)>,
 }
+
+const _: fn() = || {
+    fn send_sync<T: Send + Sync>() {}
+    send_sync::<Rk4Solver>();
+};
 
 impl Default for Rk4Solver {
     fn default() -> Self {
@@ -53,7 +58,7 @@ impl Rk4Solver {
         &mut self,
         model: &FeModel<D>,
         cons: &ConstraintSet,
-    ) -> Result<Rc<SparseLu>, LinalgError> {
+    ) -> Result<Arc<SparseLu>, LinalgError> {
         if let Some((id, lu)) = &self.cache {
             if *id == cons.pattern_id() {
                 return Ok(lu.clone());
@@ -69,7 +74,7 @@ impl Rk4Solver {
                 t.push(n + r, d, c);
             }
         }
-        let lu = Rc::new(SparseLu::factor(&t)?);
+        let lu = Arc::new(SparseLu::factor(&t)?);
         self.cache = Some((cons.pattern_id(), lu.clone()));
         Ok(lu)
     }

@@ -18,7 +18,17 @@
 //! The multipliers ℓ are the constraint forces (Eq. 3.28). The method is
 //! L-stable (any step size), first order in the inertial terms, and exact for
 //! the branch stresses when the displacement is piecewise linear in time.
-//! Factorizations are cached per (h, κ, constraint pattern).
+//! Factorizations are cached per (h, κ, constraint pattern), least recently
+//! used first out, within [`ImplicitSolver::cache_bytes`].
+//!
+//! **Linear algebra.** When every constraint row prescribes one dof (the
+//! trials and scenes), the prescribed dofs are condensed out and the free
+//! block is factorized by sparse Cholesky (faer, AMD ordering). The
+//! structure of the condensed matrix (symbolic analysis, a scatter map from
+//! element entries to value slots) is computed once per constraint pattern
+//! and shared by every factorization of that pattern, so a new matrix costs
+//! one pass over the elements and one numeric factorization. Other
+//! constraint rows use the full KKT matrix and sparse LU.
 //!
 //! **Nonlinear strain measures** (Green, co-rotational; see
 //! [`super::strain`]). The same time discretization is applied to the strain
@@ -37,21 +47,30 @@
 //! iteration contracts slowly, the consistent tangent
 //! M/h² + Σ_e V_e [k_e B_eᵀ D̂ B_e + geometric] (Green: material + geometric
 //! stiffness; co-rotational: R K̂_e Rᵀ with R frozen). The predictor is
-//! Δu = h v_n. See [`NewtonOptions`]. The linear Cauchy step is unchanged
-//! (one solve with the cached factorization).
+//! Δu = h v_n. By default the iteration is a modified Newton method: a
+//! factorized tangent is kept and reused for later iterations and later
+//! steps with the same (h, κ, constraint pattern), and refactorized at the
+//! current iterate only when the observed contraction ‖δ_k‖/‖δ_{k−1}‖
+//! exceeds [`NewtonOptions::reuse_contraction`] (full Newton with
+//! `reuse_tangent = false`). Any of these iterations converges to the same
+//! solution of r = 0, and the stopping test is the same, so the choice of
+//! matrix only changes the result within the tolerance. See
+//! [`NewtonOptions`]; [`StepReport`] gives the iteration count, the residual
+//! at the returned state and whether the tolerance was met. The linear
+//! Cauchy step is one solve with the cached factorization.
 
 #![allow(clippy::needless_range_loop)]
 
 use super::constraints::ConstraintSet;
 use super::model::FeModel;
 use super::state::{State, StepReport};
-use crate::linalg::{Csr, LinalgError, SparseLu, Triplets};
+use crate::linalg::{LinalgError, SparseLu, Triplets};
 use crate::material::Kappa;
-use faer::sparse::linalg::solvers::{Llt, SymbolicLlt};
-use faer::sparse::{SparseColMat, Triplet};
-use faer::Side;
-use std::collections::HashMap;
-use std::rc::Rc;
+use condensed::{CondensedFactor, CondensedPattern};
+use nalgebra::SMatrix;
+use std::sync::Arc;
+
+mod condensed;
 
 /// Per-region step coefficients.
 #[derive(Debug, Clone, Copy)]
@@ -93,22 +112,24 @@ fn region_coefs(
         .collect()
 }
 
-/// (constraint pattern id, column pointers, row indices, symbolic Cholesky).
-type SymbolicCache = (u64, Vec<usize>, Vec<usize>, SymbolicLlt<usize>);
+/// Cache key of a step matrix: (h bits, κ, constraint pattern id).
+type FactorKey = (u64, Kappa, u64);
+
+/// Most factorizations kept in the cache, whatever their size.
+const CACHE_MAX_ENTRIES: usize = 32;
 
 /// A factorized step matrix with its constraints.
 enum Factor {
-    /// Full KKT matrix [K Aᵀ; A 0] by sparse LU.
-    Kkt(SparseLu),
-    /// Prescribed dofs condensed out, K_ff by sparse Cholesky.
-    Condensed {
-        k: Csr,
-        llt: Llt<usize, f64>,
-        free: Vec<usize>,
-        row_of: Vec<usize>,
-        coef: Vec<f64>,
-        nf: usize,
+    /// Full KKT matrix [K Aᵀ; A 0] by sparse LU (constraint rows that are
+    /// not single prescribed dofs, or K_ff not positive definite).
+    Kkt {
+        lu: SparseLu,
+        /// Estimated heap bytes (the LU's own size is not exposed by faer:
+        /// 16 bytes per assembled entry, times 8 for fill).
+        bytes: usize,
     },
+    /// Prescribed dofs condensed out, K_ff by sparse Cholesky.
+    Condensed(CondensedFactor),
 }
 
 impl Factor {
@@ -116,60 +137,62 @@ impl Factor {
     /// output `[Δu; y]` with K Δu + Aᵀ y = f, A Δu = c.
     fn solve_in_place(&self, b: &mut [f64]) {
         match self {
-            Factor::Kkt(lu) => lu.solve_in_place(b),
-            Factor::Condensed {
-                k,
-                llt,
-                free,
-                row_of,
-                coef,
-                nf,
-            } => {
-                use faer::linalg::solvers::Solve;
-                let n = free.len();
-                let mut x = vec![0.0; n];
-                for d in 0..n {
-                    if row_of[d] != usize::MAX {
-                        x[d] = b[n + row_of[d]] / coef[row_of[d]];
-                    }
-                }
-                // r_f = f_f − K_fc x_c
-                let mut rf = vec![0.0; *nf];
-                for d in 0..n {
-                    let fd = free[d];
-                    if fd == usize::MAX {
-                        continue;
-                    }
-                    let mut sum = b[d];
-                    for p in k.row_ptr[d]..k.row_ptr[d + 1] {
-                        let c = k.cols[p];
-                        if free[c] == usize::MAX {
-                            sum -= k.vals[p] * x[c];
-                        }
-                    }
-                    rf[fd] = sum;
-                }
-                llt.solve_in_place(faer::ColMut::from_slice_mut(&mut rf).as_mat_mut());
-                for d in 0..n {
-                    if free[d] != usize::MAX {
-                        x[d] = rf[free[d]];
-                    }
-                }
-                // multipliers of the prescribed rows: y = (f_d − (K x)_d) / c
-                for d in 0..n {
-                    let r = row_of[d];
-                    if r == usize::MAX {
-                        continue;
-                    }
-                    let mut kx = 0.0;
-                    for p in k.row_ptr[d]..k.row_ptr[d + 1] {
-                        kx += k.vals[p] * x[k.cols[p]];
-                    }
-                    b[n + r] = (b[d] - kx) / coef[r];
-                }
-                b[..n].copy_from_slice(&x);
-            }
+            Factor::Kkt { lu, .. } => lu.solve_in_place(b),
+            Factor::Condensed(c) => c.solve_in_place(b),
         }
+    }
+
+    /// Heap bytes held (estimated for the LU).
+    fn bytes(&self) -> usize {
+        match self {
+            Factor::Kkt { bytes, .. } => *bytes,
+            Factor::Condensed(c) => c.bytes(),
+        }
+    }
+}
+
+/// Factorizations by key, least recently used evicted first, bounded in
+/// bytes and entries.
+#[derive(Default)]
+struct FactorCache {
+    /// (key, factor, last use).
+    entries: Vec<(FactorKey, Arc<Factor>, u64)>,
+    clock: u64,
+}
+
+impl FactorCache {
+    fn get(&mut self, key: &FactorKey) -> Option<Arc<Factor>> {
+        self.clock += 1;
+        let now = self.clock;
+        self.entries.iter_mut().find(|(k, _, _)| k == key).map(|e| {
+            e.2 = now;
+            e.1.clone()
+        })
+    }
+
+    fn bytes(&self) -> usize {
+        self.entries.iter().map(|e| e.1.bytes()).sum()
+    }
+
+    /// Inserts `f`, evicting least recently used entries until the cache
+    /// holds at most `budget` bytes (the new entry is always kept).
+    fn insert(&mut self, key: FactorKey, f: Arc<Factor>, budget: usize) {
+        self.clock += 1;
+        let need = f.bytes();
+        while !self.entries.is_empty()
+            && (self.entries.len() >= CACHE_MAX_ENTRIES || self.bytes() + need > budget)
+        {
+            let lru = (0..self.entries.len())
+                .min_by_key(|&i| self.entries[i].2)
+                .expect("non-empty");
+            self.entries.swap_remove(lru);
+        }
+        self.entries.push((key, f, self.clock));
+    }
+
+    /// Drops the entries whose constraint pattern is not in `keep`.
+    fn retain_patterns(&mut self, keep: &[u64]) {
+        self.entries.retain(|(k, _, _)| keep.contains(&k.2));
     }
 }
 
@@ -190,6 +213,17 @@ pub struct NewtonOptions {
     /// the tangent, ≥ 0; the switch also happens as soon as a correction is
     /// more than half the previous one. 0 = always the tangent. Default 6.
     pub chord_iter: usize,
+    /// Modified Newton (default true): keep a factorized tangent and reuse it
+    /// for later iterations and later steps with the same step size, κ and
+    /// constraint pattern, refactorizing at the current iterate only when the
+    /// observed contraction ρ exceeds [`Self::reuse_contraction`]. The
+    /// convergence test is the same, so the result agrees with full Newton
+    /// to the tolerance. false = full Newton: a fresh tangent every
+    /// iteration once the chord iterations are over.
+    pub reuse_tangent: bool,
+    /// Largest contraction ρ = ‖δ_k‖/‖δ_{k−1}‖ accepted from a reused
+    /// tangent before it is refactorized (-), in (0, 1). Default 0.2.
+    pub reuse_contraction: f64,
 }
 
 impl Default for NewtonOptions {
@@ -199,6 +233,8 @@ impl Default for NewtonOptions {
             atol_rel: 1e-11,
             max_iter: 40,
             chord_iter: 6,
+            reuse_tangent: true,
+            reuse_contraction: 0.2,
         }
     }
 }
@@ -214,35 +250,146 @@ impl NewtonOptions {
         if self.max_iter == 0 {
             return Err(("max_iter".into(), "must be >= 1, got 0".into()));
         }
+        if !(self.reuse_contraction > 0.0 && self.reuse_contraction < 1.0) {
+            return Err((
+                "reuse_contraction".into(),
+                format!("must be in (0, 1), got {}", self.reuse_contraction),
+            ));
+        }
         Ok(())
     }
 }
 
+/// Default bound of the factorization cache (bytes): 32 MiB.
+pub const DEFAULT_CACHE_BYTES: usize = 32 << 20;
+
 /// The implicit integrator with its factorization cache.
-#[derive(Default)]
+///
+/// `Send` and `Sync` (the caches hold `Arc`s), so a solver can move to a
+/// physics thread with its caches.
 pub struct ImplicitSolver {
-    cache: HashMap<(u64, Kappa, u64), Rc<Factor>>,
-    /// Symbolic Cholesky of the condensed matrix per constraint pattern
-    /// (the sparsity does not depend on h or κ).
-    symbolic: Option<SymbolicCache>,
+    /// Linear step matrices M/h² + K_eff per (h, κ, constraint pattern).
+    cache: FactorCache,
+    /// Condensed structure (symbolic Cholesky, scatter maps) of the most
+    /// recent constraint patterns, newest last (at most 2).
+    patterns: Vec<Arc<CondensedPattern>>,
+    /// Pattern ids known to need the full KKT LU.
+    kkt_patterns: Vec<u64>,
+    /// The last factorized tangent (nonlinear measures) and its key.
+    tangent: Option<(FactorKey, Arc<Factor>)>,
+    /// Assembly buffer of the condensed values.
+    values: Vec<f64>,
+    /// Bound of the linear-matrix cache (bytes), default
+    /// [`DEFAULT_CACHE_BYTES`]; the most recent factorization is always
+    /// kept. Peak memory of a long run is about this plus one tangent plus
+    /// the model.
+    pub cache_bytes: usize,
     /// Number of factorizations performed (for diagnostics and benchmarks).
     pub factorizations: usize,
     /// Newton settings (nonlinear strain measures only).
     pub newton: NewtonOptions,
     /// Total Newton iterations so far (diagnostics).
     pub newton_iterations: usize,
-    /// Iterations that used a freshly factorized tangent (diagnostics).
+    /// Tangent factorizations so far (diagnostics; with
+    /// [`NewtonOptions::reuse_tangent`] a factorized tangent serves several
+    /// iterations).
     pub tangent_iterations: usize,
     /// Strains at the end of the last nonlinear step: (strain measure, u, E per element),
     /// reused as E(F_n) when the next step starts from that u.
     last_strain: Option<(super::StrainMeasure, Vec<f64>, Vec<f64>)>,
 }
 
+impl Default for ImplicitSolver {
+    fn default() -> Self {
+        Self {
+            cache: FactorCache::default(),
+            patterns: Vec::new(),
+            kkt_patterns: Vec::new(),
+            tangent: None,
+            values: Vec::new(),
+            cache_bytes: DEFAULT_CACHE_BYTES,
+            factorizations: 0,
+            newton: NewtonOptions::default(),
+            newton_iterations: 0,
+            tangent_iterations: 0,
+            last_strain: None,
+        }
+    }
+}
+
+const _: fn() = || {
+    fn send_sync<T: Send + Sync>() {}
+    send_sync::<ImplicitSolver>();
+};
+
 impl ImplicitSolver {
     pub fn new() -> Self {
         Self::default()
     }
 
+    /// Heap bytes held by the cached factorizations (linear matrices and the
+    /// kept tangent; the shared symbolic structures excluded).
+    pub fn cached_bytes(&self) -> usize {
+        self.cache.bytes() + self.tangent.as_ref().map_or(0, |t| t.1.bytes())
+    }
+
+    /// Drops every cached factorization and structure (they are rebuilt on
+    /// demand); the counters and options are kept.
+    pub fn clear_cache(&mut self) {
+        self.cache = FactorCache::default();
+        self.patterns.clear();
+        self.kkt_patterns.clear();
+        self.tangent = None;
+        self.values = Vec::new();
+        self.last_strain = None;
+    }
+
+    /// The condensed structure of `cons` (built and kept on first use), or
+    /// None if the constraints need the full KKT LU. Entering a new pattern
+    /// drops the factorizations of patterns older than the previous one.
+    fn pattern<const D: usize>(
+        &mut self,
+        model: &FeModel<D>,
+        cons: &ConstraintSet,
+    ) -> Result<Option<Arc<CondensedPattern>>, LinalgError> {
+        let id = cons.pattern_id();
+        if let Some(i) = self.patterns.iter().position(|p| p.matches(model, cons)) {
+            let p = self.patterns.remove(i);
+            self.patterns.push(p.clone());
+            return Ok(Some(p));
+        }
+        if self.kkt_patterns.contains(&id) {
+            return Ok(None);
+        }
+        let built = CondensedPattern::new(model, cons)?.map(Arc::new);
+        match &built {
+            Some(p) => {
+                self.patterns.push(p.clone());
+                if self.patterns.len() > 2 {
+                    self.patterns.remove(0);
+                }
+            }
+            None => {
+                self.kkt_patterns.push(id);
+                if self.kkt_patterns.len() > 2 {
+                    self.kkt_patterns.remove(0);
+                }
+            }
+        }
+        let keep: Vec<u64> = self
+            .patterns
+            .iter()
+            .map(|p| p.pattern_id)
+            .chain(self.kkt_patterns.iter().copied())
+            .collect();
+        self.cache.retain_patterns(&keep);
+        if self.tangent.as_ref().is_some_and(|t| !keep.contains(&t.0 .2)) {
+            self.tangent = None;
+        }
+        Ok(built)
+    }
+
+    /// The linear step matrix M/h² + K_eff, from the cache or factorized.
     fn factor<const D: usize>(
         &mut self,
         model: &FeModel<D>,
@@ -250,117 +397,64 @@ impl ImplicitSolver {
         h: f64,
         kappa: Kappa,
         coefs: &[RegionCoef],
-    ) -> Result<Rc<Factor>, LinalgError> {
+    ) -> Result<Arc<Factor>, LinalgError> {
         let key = (h.to_bits(), kappa, cons.pattern_id());
-        if let Some(lu) = self.cache.get(&key) {
-            return Ok(lu.clone());
+        if let Some(f) = self.cache.get(&key) {
+            return Ok(f);
         }
-        if self.cache.len() >= 32 {
-            self.cache.clear();
-        }
-        let n = model.n_dofs();
-        let mut t = Triplets::new(n, n);
-        model.push_mass(&mut t, 1.0 / (h * h));
-        model.push_stiffness(&mut t, |e| coefs[model.elements[e].region].e_eff);
-        let f = Rc::new(self.build_factor(cons, t, Some(cons.pattern_id()))?);
-        self.factorizations += 1;
-        self.cache.insert(key, f.clone());
+        let id = SMatrix::<f64, D, D>::identity();
+        let f = Arc::new(self.build_factor(model, cons, h, |_, el, push| {
+            let (lam, mu) = model.lame[el.region];
+            el.add_tangent(&id, lam, mu, coefs[el.region].e_eff, None, push);
+        })?);
+        self.cache.insert(key, f.clone(), self.cache_bytes);
         Ok(f)
     }
 
-    /// Factorizes the step matrix `k` (n × n, symmetric) with the constraint
-    /// rows: by condensation and sparse Cholesky when every row prescribes a
-    /// distinct single dof and the condensed matrix is positive definite,
-    /// else as the full KKT matrix by sparse LU. `sym_key` enables reuse of
-    /// the symbolic Cholesky analysis.
-    fn build_factor(
+    /// Assembles and factorizes M/h² + Σ_e K_e, with `element(el, push)`
+    /// pushing the entries of K_e in the order of
+    /// [`ElementData::add_tangent`]: by condensation and sparse Cholesky
+    /// when every constraint row prescribes a distinct single dof and the
+    /// condensed matrix is positive definite, else as the full KKT matrix by
+    /// sparse LU.
+    fn build_factor<const D: usize>(
         &mut self,
+        model: &FeModel<D>,
         cons: &ConstraintSet,
-        k: Triplets,
-        sym_key: Option<u64>,
+        h: f64,
+        mut element: impl FnMut(usize, &super::ElementData<D>, &mut dyn FnMut(usize, usize, f64)),
     ) -> Result<Factor, LinalgError> {
-        let n = k.n_rows;
+        self.factorizations += 1;
+        let inv_h2 = 1.0 / (h * h);
+        if let Some(p) = self.pattern(model, cons)? {
+            let mut vals = std::mem::take(&mut self.values);
+            p.assemble(model, inv_h2, &mut vals, |e, el, sc| {
+                element(e, el, &mut |r, c, v| sc.push(r, c, v))
+            });
+            let f = p.factor(&vals)?;
+            self.values = vals;
+            if let Some(f) = f {
+                return Ok(Factor::Condensed(f));
+            }
+        }
+        let n = model.n_dofs();
         let m = cons.len();
-        // prescribed dofs
-        let mut row_of = vec![usize::MAX; n];
-        let mut simple = true;
-        for (r, row) in cons.rows.iter().enumerate() {
-            if row.terms.len() != 1 || row.terms[0].1 == 0.0 || row_of[row.terms[0].0] != usize::MAX
-            {
-                simple = false;
-                break;
-            }
-            row_of[row.terms[0].0] = r;
+        let mut t = Triplets::new(n + m, n + m);
+        model.push_mass(&mut t, inv_h2);
+        for (e, el) in model.elements.iter().enumerate() {
+            element(e, el, &mut |r, c, v| t.push(r, c, v));
         }
-        if simple {
-            let mut free = vec![usize::MAX; n];
-            let mut nf = 0;
-            for d in 0..n {
-                if row_of[d] == usize::MAX {
-                    free[d] = nf;
-                    nf += 1;
-                }
-            }
-            let trip: Vec<Triplet<usize, usize, f64>> = k
-                .entries
-                .iter()
-                .filter_map(|&(r, c, v)| {
-                    let (fr, fc) = (free[r], free[c]);
-                    (fr != usize::MAX && fc != usize::MAX && fr >= fc)
-                        .then(|| Triplet::new(fr, fc, v))
-                })
-                .collect();
-            if nf > 0 {
-                let mat = SparseColMat::<usize, f64>::try_new_from_triplets(nf, nf, &trip)
-                    .map_err(|e| LinalgError::Assembly(format!("{e:?}")))?;
-                let sym = match (&self.symbolic, sym_key) {
-                    (Some((key, cp, ri, s)), Some(k2))
-                        if *key == k2
-                            && cp.as_slice() == mat.symbolic().col_ptr()
-                            && ri.as_slice() == mat.symbolic().row_idx() =>
-                    {
-                        Some(s.clone())
-                    }
-                    _ => None,
-                };
-                let sym = match sym {
-                    Some(s) => s,
-                    None => {
-                        let s = SymbolicLlt::try_new(mat.symbolic(), Side::Lower)
-                            .map_err(|e| LinalgError::Factorization(format!("{e:?}")))?;
-                        if let Some(k2) = sym_key {
-                            self.symbolic = Some((
-                                k2,
-                                mat.symbolic().col_ptr().to_vec(),
-                                mat.symbolic().row_idx().to_vec(),
-                                s.clone(),
-                            ));
-                        }
-                        s
-                    }
-                };
-                if let Ok(llt) = Llt::try_new_with_symbolic(sym, mat.as_ref(), Side::Lower) {
-                    return Ok(Factor::Condensed {
-                        k: k.to_csr(),
-                        llt,
-                        free,
-                        row_of,
-                        coef: cons.rows.iter().map(|r| r.terms[0].1).collect(),
-                        nf,
-                    });
-                }
-            }
-        }
-        let mut t = k;
-        t.n_rows = n + m;
-        t.n_cols = n + m;
         for (r, row) in cons.rows.iter().enumerate() {
             for &(d, c) in &row.terms {
                 t.push(d, n + r, c);
                 t.push(n + r, d, c);
             }
         }
-        Ok(Factor::Kkt(SparseLu::factor(&t)?))
+        let bytes = 16 * 8 * t.entries.len();
+        Ok(Factor::Kkt {
+            lu: SparseLu::factor(&t)?,
+            bytes,
+        })
     }
 
     /// Advances `state` by `h` (s) under the constraints and the external
@@ -502,10 +596,21 @@ impl ImplicitSolver {
         let mut u = vec![0.0; n];
         let mut rhs = vec![0.0; n + m];
         let mut multipliers = vec![0.0; m];
-        let mut use_tangent = opts.chord_iter == 0;
+        let key: FactorKey = (h.to_bits(), state.kappa, cons.pattern_id());
+        // the tangent in use: a kept one of this key (modified Newton), else
+        // the chord iterations come first
+        let mut tangent: Option<Arc<Factor>> = match &self.tangent {
+            Some((k, f)) if opts.reuse_tangent && *k == key => Some(f.clone()),
+            _ => None,
+        };
+        let mut use_tangent = opts.chord_iter == 0 || tangent.is_some();
+        let mut refactor = tangent.is_none();
         let mut prev_norm = f64::INFINITY;
+        let mut dn = f64::INFINITY;
+        let mut tol = 0.0;
         let mut converged = false;
         let mut iters = 0;
+        let fact0 = self.factorizations;
         let mut gs: Vec<(nalgebra::SMatrix<f64, D, D>, [f64; 6])> = Vec::with_capacity(ne);
         while iters < opts.max_iter {
             iters += 1;
@@ -529,25 +634,29 @@ impl ImplicitSolver {
                 rhs[n + r] = targets[r] - au;
             }
             if use_tangent {
-                let mut t = Triplets::new(n, n);
-                model.push_mass(&mut t, 1.0 / (h * h));
-                for (e, el) in model.elements.iter().enumerate() {
-                    let (lam, mu) = model.lame[el.region];
-                    let (g, s) = &gs[e];
-                    let geo = (measure == super::StrainMeasure::Green).then_some(&s[..nv]);
-                    el.add_tangent(g, lam, mu, coefs[el.region].e_eff, geo, |r, c, v| {
-                        t.push(r, c, v)
-                    });
+                if refactor || tangent.is_none() {
+                    let f = Arc::new(self.build_factor(model, cons, h, |e, el, push| {
+                        let (lam, mu) = model.lame[el.region];
+                        let (g, s) = &gs[e];
+                        let geo = (measure == super::StrainMeasure::Green).then_some(&s[..nv]);
+                        el.add_tangent(g, lam, mu, coefs[el.region].e_eff, geo, push);
+                    })?);
+                    self.tangent_iterations += 1;
+                    if opts.reuse_tangent {
+                        self.tangent = Some((key, f.clone()));
+                    }
+                    tangent = Some(f);
+                    refactor = false;
                 }
-                let lu = self.build_factor(cons, t, Some(cons.pattern_id()))?;
-                self.factorizations += 1;
-                self.tangent_iterations += 1;
-                lu.solve_in_place(&mut rhs);
+                tangent
+                    .as_ref()
+                    .expect("tangent factorized")
+                    .solve_in_place(&mut rhs);
             } else {
                 let lu = self.factor(model, cons, h, state.kappa, &coefs)?;
                 lu.solve_in_place(&mut rhs);
             }
-            let mut dn = 0.0f64;
+            dn = 0.0f64;
             let mut un = 0.0f64;
             for i in 0..n {
                 du[i] += rhs[i];
@@ -558,6 +667,7 @@ impl ImplicitSolver {
                 multipliers[r] = -rhs[n + r];
             }
             if !dn.is_finite() || rhs[..n].iter().any(|x| !x.is_finite()) {
+                dn = f64::NAN;
                 break;
             }
             // error left after this correction: ‖δ‖ itself, or ρ/(1−ρ)‖δ‖
@@ -568,12 +678,20 @@ impl ImplicitSolver {
             } else {
                 dn
             };
-            if err <= opts.rtol * un + atol {
+            tol = opts.rtol * un + atol;
+            if err <= tol {
                 converged = true;
                 break;
             }
-            if !use_tangent && (iters >= opts.chord_iter || dn > 0.5 * prev_norm) {
-                use_tangent = true;
+            if !use_tangent {
+                if iters >= opts.chord_iter || dn > 0.5 * prev_norm {
+                    use_tangent = true;
+                    refactor = true;
+                }
+            } else if !opts.reuse_tangent
+                || (prev_norm.is_finite() && rho > opts.reuse_contraction)
+            {
+                refactor = true;
             }
             prev_norm = dn;
         }
@@ -585,11 +703,25 @@ impl ImplicitSolver {
             next.u[i] = state.u[i] + du[i];
             next.v[i] = du[i] / h;
         }
+        // branch update and the residual r = M(Δu − h v_n)/h² − f_int − f_ext
+        // − Aᵀℓ at the returned state
+        let mut res = vec![0.0; n];
+        model.mass_mul_add(-1.0 / h, &state.v, &mut res);
+        model.mass_mul_add(1.0 / (h * h), &du, &mut res);
+        for i in 0..n {
+            res[i] -= f_ext[i];
+        }
+        for (r, row) in cons.rows.iter().enumerate() {
+            for &(d, c) in &row.terms {
+                res[d] -= c * multipliers[r];
+            }
+        }
         let mut e1 = vec![0.0; ne * nv];
         for (e, el) in model.elements.iter().enumerate() {
             let c = &coefs[el.region];
             let dh = &model.dhat_flat[el.region];
-            let (_, _, de) = stress(e, el, &next.u);
+            let (kin, s, de) = stress(e, el, &next.u);
+            el.add_g_sigma(&kin.g, &s, 1.0, &mut res);
             for k in 0..nv {
                 e1[e * nv + k] = e0[e * nv + k] + de[k];
             }
@@ -601,6 +733,7 @@ impl ImplicitSolver {
                 }
             }
         }
+        let residual = res.iter().fold(0.0f64, |a, x| a.max(x.abs()));
         self.last_strain = Some((measure, next.u.clone(), e1));
         Ok((
             next,
@@ -608,7 +741,12 @@ impl ImplicitSolver {
                 multipliers,
                 newton_iterations: iters,
                 newton_converged: converged,
+                newton_residual: residual,
+                newton_correction: dn,
+                newton_tolerance: tol,
+                factorizations: self.factorizations - fact0,
             },
         ))
     }
 }
+

@@ -1,0 +1,412 @@
+//! Condensed step matrices of the implicit integrator.
+//!
+//! When every constraint row prescribes one distinct dof (`c_r u_d = b_r`,
+//! the bottom and pusher rows of the trials and scenes), the KKT system
+//!
+//!   [K  Aᵀ] [Δu]   [f]
+//!   [A  0 ] [y ] = [g]
+//!
+//! is solved by condensation: the prescribed dofs are x_c = g/c, the free
+//! ones solve K_ff x_f = f_f − K_fc x_c by sparse Cholesky (K_ff is
+//! symmetric positive definite for M/h² + stiffness), and the multiplier of
+//! row r (dof d) is y_r = (f_d − (K x)_d)/c_r.
+//!
+//! [`CondensedPattern`] is everything that depends only on the mesh and the
+//! constrained dofs, computed once per constraint pattern: the numbering of
+//! the free dofs, the sparsity of the lower triangle of K_ff (CSC), the
+//! coupling entries (K_fc and the full prescribed rows, CSR), the symbolic
+//! Cholesky analysis (AMD ordering), and a scatter map from each element
+//! matrix entry to its value slot. A [`CondensedFactor`] then holds only the
+//! numeric Cholesky factor and the coupling values: assembling a new matrix
+//! is one pass over the elements writing into a value array (no triplet
+//! lists, sorting or duplicate merging), and factorizing it reuses the
+//! symbolic analysis.
+
+#![allow(clippy::needless_range_loop)]
+
+use super::super::model::FeModel;
+use super::super::ElementData;
+use crate::fem::ConstraintSet;
+use crate::linalg::LinalgError;
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::linalg::cholesky::llt::factor::LltRegularization;
+use faer::sparse::linalg::cholesky::{
+    factorize_symbolic_cholesky, CholeskySymbolicParams, LltRef, SymbolicCholesky,
+    SymmetricOrdering,
+};
+use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
+use faer::{Conj, Par, Side};
+use std::sync::Arc;
+
+/// Marks an element-matrix entry that has no slot (upper triangle of K_ff).
+const NO_SLOT: u32 = u32::MAX;
+
+/// The structure of the condensed step matrix for one constraint pattern
+/// (module docs).
+pub(crate) struct CondensedPattern {
+    /// [`ConstraintSet::pattern_id`] this was built for.
+    pub pattern_id: u64,
+    /// Number of dofs and elements of the model it was built for.
+    pub n: usize,
+    pub n_elements: usize,
+    /// Free index of each dof (`usize::MAX` for prescribed dofs).
+    free: Vec<usize>,
+    /// Constraint row of each prescribed dof (`usize::MAX` for free dofs).
+    row_of: Vec<usize>,
+    /// Coefficient c_r of each row.
+    coef: Vec<f64>,
+    /// Number of free dofs.
+    nf: usize,
+    /// Lower triangle of K_ff, compressed columns.
+    col_ptr: Vec<usize>,
+    row_idx: Vec<usize>,
+    /// Coupling entries, compressed rows over all dofs: for a free row the
+    /// entries in prescribed columns, for a prescribed row all entries.
+    cpl_ptr: Vec<usize>,
+    cpl_col: Vec<usize>,
+    /// Value slot of each element-matrix entry, `per_element` per element in
+    /// the order of [`ElementData::add_tangent`] (a, b, i, j): slots below
+    /// `nnz_ff` are K_ff entries, the rest coupling entries.
+    elem_map: Vec<u32>,
+    per_element: usize,
+    /// (slot, mass value) of every mass-matrix entry.
+    mass_map: Vec<(u32, f64)>,
+    /// Symbolic Cholesky analysis of K_ff.
+    symbolic: SymbolicCholesky<usize>,
+}
+
+impl CondensedPattern {
+    /// The pattern of `model` under `cons`, or `None` when some row is not a
+    /// single prescribed dof (then the caller factorizes the full KKT matrix).
+    pub fn new<const D: usize>(
+        model: &FeModel<D>,
+        cons: &ConstraintSet,
+    ) -> Result<Option<Self>, LinalgError> {
+        let n = model.n_dofs();
+        let mut row_of = vec![usize::MAX; n];
+        for (r, row) in cons.rows.iter().enumerate() {
+            if row.terms.len() != 1 || row.terms[0].1 == 0.0 || row_of[row.terms[0].0] != usize::MAX
+            {
+                return Ok(None);
+            }
+            row_of[row.terms[0].0] = r;
+        }
+        let mut free = vec![usize::MAX; n];
+        let mut nf = 0;
+        for d in 0..n {
+            if row_of[d] == usize::MAX {
+                free[d] = nf;
+                nf += 1;
+            }
+        }
+        if nf == 0 {
+            return Ok(None);
+        }
+        let nn = D + 1;
+        let per_element = nn * nn * D * D;
+        // global (row, col) of every element entry and of the mass entries
+        let mut mass_entries: Vec<(usize, usize, f64)> = Vec::new();
+        match &model.mass_consistent {
+            Some(m) => {
+                for r in 0..m.n_rows {
+                    for k in m.row_ptr[r]..m.row_ptr[r + 1] {
+                        mass_entries.push((r, m.cols[k], m.vals[k]));
+                    }
+                }
+            }
+            None => mass_entries.extend(model.mass_diag.iter().enumerate().map(|(d, &m)| (d, d, m))),
+        }
+        let elem_entry = |el: &ElementData<D>, k: usize| -> (usize, usize) {
+            // k = ((a·nn + b)·D + i)·D + j
+            let j = k % D;
+            let i = (k / D) % D;
+            let b = (k / (D * D)) % nn;
+            let a = k / (D * D * nn);
+            (el.nodes[a] * D + i, el.nodes[b] * D + j)
+        };
+        let mut ff: Vec<(u32, u32)> = Vec::new(); // (free col, free row), row >= col
+        let mut cp: Vec<(u32, u32)> = Vec::new(); // (row, col)
+        let mut classify = |r: usize, c: usize| {
+            let (fr, fc) = (free[r], free[c]);
+            if fr != usize::MAX && fc != usize::MAX {
+                if fr >= fc {
+                    ff.push((fc as u32, fr as u32));
+                }
+            } else {
+                cp.push((r as u32, c as u32));
+            }
+        };
+        for el in &model.elements {
+            for k in 0..per_element {
+                let (r, c) = elem_entry(el, k);
+                classify(r, c);
+            }
+        }
+        for &(r, c, _) in &mass_entries {
+            classify(r, c);
+        }
+        ff.sort_unstable();
+        ff.dedup();
+        cp.sort_unstable();
+        cp.dedup();
+        let nnz_ff = ff.len();
+        if nnz_ff + cp.len() >= NO_SLOT as usize {
+            return Err(LinalgError::Assembly(format!(
+                "condensed step matrix too large ({} entries)",
+                nnz_ff + cp.len()
+            )));
+        }
+        let mut col_ptr = vec![0usize; nf + 1];
+        for &(c, _) in &ff {
+            col_ptr[c as usize + 1] += 1;
+        }
+        for c in 0..nf {
+            col_ptr[c + 1] += col_ptr[c];
+        }
+        let row_idx: Vec<usize> = ff.iter().map(|&(_, r)| r as usize).collect();
+        drop(ff);
+        let mut cpl_ptr = vec![0usize; n + 1];
+        for &(r, _) in &cp {
+            cpl_ptr[r as usize + 1] += 1;
+        }
+        for r in 0..n {
+            cpl_ptr[r + 1] += cpl_ptr[r];
+        }
+        let cpl_col: Vec<usize> = cp.iter().map(|&(_, c)| c as usize).collect();
+        drop(cp);
+        let slot = |r: usize, c: usize| -> u32 {
+            let (fr, fc) = (free[r], free[c]);
+            if fr != usize::MAX && fc != usize::MAX {
+                if fr < fc {
+                    return NO_SLOT;
+                }
+                let (s, e) = (col_ptr[fc], col_ptr[fc + 1]);
+                let k = row_idx[s..e]
+                    .binary_search(&fr)
+                    .expect("entry in the K_ff pattern");
+                (s + k) as u32
+            } else {
+                let (s, e) = (cpl_ptr[r], cpl_ptr[r + 1]);
+                let k = cpl_col[s..e]
+                    .binary_search(&c)
+                    .expect("entry in the coupling pattern");
+                (nnz_ff + s + k) as u32
+            }
+        };
+        let mut elem_map = Vec::with_capacity(model.elements.len() * per_element);
+        for el in &model.elements {
+            for k in 0..per_element {
+                let (r, c) = elem_entry(el, k);
+                elem_map.push(slot(r, c));
+            }
+        }
+        let mass_map: Vec<(u32, f64)> = mass_entries
+            .iter()
+            .filter_map(|&(r, c, v)| {
+                let s = slot(r, c);
+                (s != NO_SLOT).then_some((s, v))
+            })
+            .collect();
+        let sym = SymbolicSparseColMatRef::new_checked(nf, nf, &col_ptr, None, &row_idx);
+        let symbolic = factorize_symbolic_cholesky(
+            sym,
+            Side::Lower,
+            SymmetricOrdering::Amd,
+            CholeskySymbolicParams::default(),
+        )
+        .map_err(|e| LinalgError::Factorization(format!("{e:?}")))?;
+        Ok(Some(Self {
+            pattern_id: cons.pattern_id(),
+            n,
+            n_elements: model.elements.len(),
+            free,
+            row_of,
+            coef: cons.rows.iter().map(|r| r.terms[0].1).collect(),
+            nf,
+            col_ptr,
+            row_idx,
+            cpl_ptr,
+            cpl_col,
+            elem_map,
+            per_element,
+            mass_map,
+            symbolic,
+        }))
+    }
+
+    /// True if this pattern was built for `model` under `cons`.
+    pub fn matches<const D: usize>(&self, model: &FeModel<D>, cons: &ConstraintSet) -> bool {
+        self.pattern_id == cons.pattern_id()
+            && self.n == model.n_dofs()
+            && self.n_elements == model.elements.len()
+    }
+
+    fn nnz_ff(&self) -> usize {
+        self.row_idx.len()
+    }
+
+    /// Number of value slots (K_ff lower triangle + coupling).
+    pub fn n_slots(&self) -> usize {
+        self.row_idx.len() + self.cpl_col.len()
+    }
+
+    /// Nonzeros of the Cholesky factor L.
+    pub fn factor_len(&self) -> usize {
+        self.symbolic.len_val()
+    }
+
+    /// Assembles `mass_scale · M + Σ_e (element matrix e)` into `vals`
+    /// (resized to [`Self::n_slots`]). `element(e, el, push)` must push the
+    /// element's entries exactly as [`ElementData::add_tangent`] does (every
+    /// (a, b, i, j) in that order); the row and column passed to `push` are
+    /// checked in debug builds.
+    pub fn assemble<const D: usize>(
+        &self,
+        model: &FeModel<D>,
+        mass_scale: f64,
+        vals: &mut Vec<f64>,
+        mut element: impl FnMut(usize, &ElementData<D>, &mut Scatter<'_>),
+    ) {
+        vals.clear();
+        vals.resize(self.n_slots(), 0.0);
+        for &(s, m) in &self.mass_map {
+            vals[s as usize] += mass_scale * m;
+        }
+        let per = self.per_element;
+        for (e, el) in model.elements.iter().enumerate() {
+            let mut sc = Scatter {
+                map: &self.elem_map[e * per..(e + 1) * per],
+                vals,
+                k: 0,
+            };
+            element(e, el, &mut sc);
+            debug_assert_eq!(sc.k, per, "element {e} pushed {} entries", sc.k);
+        }
+    }
+
+    /// Factorizes the assembled values; `Ok(None)` if K_ff is not positive
+    /// definite.
+    pub fn factor(self: &Arc<Self>, vals: &[f64]) -> Result<Option<CondensedFactor>, LinalgError> {
+        let nnz_ff = self.nnz_ff();
+        let a = SparseColMatRef::new(
+            SymbolicSparseColMatRef::new_checked(
+                self.nf,
+                self.nf,
+                &self.col_ptr,
+                None,
+                &self.row_idx,
+            ),
+            &vals[..nnz_ff],
+        );
+        let mut l = vec![0.0; self.symbolic.len_val()];
+        let mut mem = MemBuffer::try_new(
+            self.symbolic
+                .factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()),
+        )
+        .map_err(|e| LinalgError::Factorization(format!("{e:?}")))?;
+        let ok = self
+            .symbolic
+            .factorize_numeric_llt(
+                &mut l,
+                a,
+                Side::Lower,
+                LltRegularization::default(),
+                Par::Seq,
+                MemStack::new(&mut mem),
+                Default::default(),
+            )
+            .is_ok();
+        Ok(ok.then(|| CondensedFactor {
+            pattern: self.clone(),
+            l,
+            cpl: vals[nnz_ff..].to_vec(),
+        }))
+    }
+}
+
+/// Writes one element's matrix entries into their value slots.
+pub(crate) struct Scatter<'a> {
+    map: &'a [u32],
+    vals: &'a mut [f64],
+    k: usize,
+}
+
+impl Scatter<'_> {
+    /// Adds the next entry (row `_r`, column `_c`, value `v`).
+    #[inline]
+    pub fn push(&mut self, _r: usize, _c: usize, v: f64) {
+        let s = self.map[self.k];
+        self.k += 1;
+        if s != NO_SLOT {
+            self.vals[s as usize] += v;
+        }
+    }
+}
+
+/// A factorized condensed step matrix (module docs).
+pub(crate) struct CondensedFactor {
+    pattern: Arc<CondensedPattern>,
+    /// Numeric Cholesky factor of K_ff.
+    l: Vec<f64>,
+    /// Coupling values (K_fc and the prescribed rows).
+    cpl: Vec<f64>,
+}
+
+impl CondensedFactor {
+    /// Heap bytes held by this factor (the shared pattern excluded).
+    pub fn bytes(&self) -> usize {
+        8 * (self.l.len() + self.cpl.len())
+    }
+
+    /// Solves the KKT system in place: on input `b = [f; g]` (n + m), on
+    /// output `[Δu; y]` with K Δu + Aᵀ y = f, A Δu = g.
+    pub fn solve_in_place(&self, b: &mut [f64]) {
+        let p = &*self.pattern;
+        let n = p.n;
+        let mut x = vec![0.0; n];
+        for d in 0..n {
+            let r = p.row_of[d];
+            if r != usize::MAX {
+                x[d] = b[n + r] / p.coef[r];
+            }
+        }
+        // r_f = f_f − K_fc x_c
+        let mut rf = vec![0.0; p.nf];
+        for d in 0..n {
+            let fd = p.free[d];
+            if fd == usize::MAX {
+                continue;
+            }
+            let mut sum = b[d];
+            for k in p.cpl_ptr[d]..p.cpl_ptr[d + 1] {
+                sum -= self.cpl[k] * x[p.cpl_col[k]];
+            }
+            rf[fd] = sum;
+        }
+        let mut mem = MemBuffer::new(p.symbolic.solve_in_place_scratch::<f64>(1, Par::Seq));
+        LltRef::new(&p.symbolic, &self.l).solve_in_place_with_conj(
+            Conj::No,
+            faer::ColMut::from_slice_mut(&mut rf).as_mat_mut(),
+            Par::Seq,
+            MemStack::new(&mut mem),
+        );
+        for d in 0..n {
+            if p.free[d] != usize::MAX {
+                x[d] = rf[p.free[d]];
+            }
+        }
+        // multipliers of the prescribed rows: y = (f_d − (K x)_d) / c
+        for d in 0..n {
+            let r = p.row_of[d];
+            if r == usize::MAX {
+                continue;
+            }
+            let mut kx = 0.0;
+            for k in p.cpl_ptr[d]..p.cpl_ptr[d + 1] {
+                kx += self.cpl[k] * x[p.cpl_col[k]];
+            }
+            b[n + r] = (b[d] - kx) / p.coef[r];
+        }
+        b[..n].copy_from_slice(&x);
+    }
+}

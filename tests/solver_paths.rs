@@ -1,0 +1,310 @@
+//! The optimised paths of the implicit solver against references computed
+//! the slow way: modified Newton (tangent reused across iterations and
+//! steps) against full Newton, the condensed Cholesky path against the full
+//! KKT LU, a bounded factorization cache against an unbounded one, a solver
+//! moved to another thread against one that stays, and the Newton fields of
+//! the step report.
+
+use rheograsp::fem::scenes::slab_3d;
+use rheograsp::fem::{
+    ConstraintSet, FeModel, ImplicitSolver, NewtonOptions, State, StepReport, StrainMeasure,
+    Trajectory,
+};
+use rheograsp::material::{FiveElement, MaterialPresets};
+
+fn sweets1() -> FiveElement {
+    MaterialPresets::shipped()
+        .get("sweets-1-dual")
+        .unwrap()
+        .params
+}
+
+/// A small slab (24 tetrahedra per cell layer) with the given strain measure.
+fn model(strain: StrainMeasure) -> FeModel<3> {
+    slab_3d([0.02, 0.01, 0.03], 0.006, [2, 1, 3], sweets1(), strain).unwrap()
+}
+
+/// Bottom fixed; top pressed down 3 mm and sheared 8 mm sideways in 1 s (a
+/// large rotation of the elements), then held. With `kkt`, each row gets a
+/// second term with coefficient 0, which leaves the physics unchanged but
+/// forces the full KKT LU instead of the condensed Cholesky path.
+fn constraints(m: &FeModel<3>, kkt: bool) -> ConstraintSet {
+    let mut cons = ConstraintSet::new();
+    let gb = cons.group("bottom");
+    let gp = cons.group("top");
+    let n = m.n_dofs();
+    let mut row = |cons: &mut ConstraintSet, d: usize, t: Trajectory, g: usize| {
+        if kkt {
+            cons.push(vec![(d, 1.0), ((d + 1) % n, 0.0)], t, g);
+        } else {
+            cons.prescribe(d, t, g);
+        }
+    };
+    for &node in m.mesh.node_set("bottom") {
+        for k in 0..3 {
+            row(&mut cons, node * 3 + k, Trajectory::constant(0.0), gb);
+        }
+    }
+    for &node in m.mesh.node_set("top") {
+        row(
+            &mut cons,
+            node * 3,
+            Trajectory::ramp_hold(0.0, 0.008, 0.0, 1.0),
+            gp,
+        );
+        row(&mut cons, node * 3 + 1, Trajectory::constant(0.0), gp);
+        row(
+            &mut cons,
+            node * 3 + 2,
+            Trajectory::ramp_hold(0.0, -0.003, 0.0, 1.0),
+            gp,
+        );
+    }
+    cons
+}
+
+/// A step ladder like the trials' (doubling from 1 ms), then steady steps.
+fn step_sizes() -> Vec<f64> {
+    let mut hs = vec![1e-3, 1e-3, 2e-3, 2e-3, 4e-3, 4e-3, 8e-3, 8e-3];
+    hs.extend(std::iter::repeat_n(0.02, 30));
+    hs.extend(std::iter::repeat_n(0.05, 20));
+    hs
+}
+
+fn run(
+    m: &FeModel<3>,
+    cons: &ConstraintSet,
+    solver: &mut ImplicitSolver,
+    hs: &[f64],
+    st: &mut State,
+) -> Vec<StepReport> {
+    let f = vec![0.0; m.n_dofs()];
+    hs.iter()
+        .map(|&h| {
+            let (next, rep) = solver.step(m, cons, st, h, &f).unwrap();
+            *st = next;
+            rep
+        })
+        .collect()
+}
+
+fn max_abs(x: &[f64]) -> f64 {
+    x.iter().fold(0.0f64, |a, v| a.max(v.abs()))
+}
+
+fn max_diff(a: &[f64], b: &[f64]) -> f64 {
+    assert_eq!(a.len(), b.len());
+    a.iter().zip(b).fold(0.0f64, |m, (x, y)| m.max((x - y).abs()))
+}
+
+fn rest(m: &FeModel<3>) -> State {
+    State::rest(m.n_dofs(), m.n_elements(), FeModel::<3>::NV)
+}
+
+/// Full Newton (fresh tangent every iteration, no chord iterations) is the
+/// reference; modified Newton with the same tight tolerance must agree to
+/// 1e-9 relative in displacements, branch stresses and constraint forces
+/// while factorizing fewer tangents, and the default tolerance (1e-7) must
+/// stay within 1e-5 relative of the reference.
+#[test]
+fn modified_newton_matches_full_newton() {
+    for strain in [StrainMeasure::Corotational, StrainMeasure::Green] {
+        let m = model(strain);
+        let cons = constraints(&m, false);
+        let hs = step_sizes();
+        let tight = NewtonOptions {
+            rtol: 1e-12,
+            atol_rel: 1e-15,
+            ..NewtonOptions::default()
+        };
+        let mut full = ImplicitSolver::new();
+        full.newton = NewtonOptions {
+            chord_iter: 0,
+            reuse_tangent: false,
+            ..tight
+        };
+        let mut st_full = rest(&m);
+        let rep_full = run(&m, &cons, &mut full, &hs, &mut st_full);
+
+        let mut modified = ImplicitSolver::new();
+        modified.newton = tight;
+        let mut st_mod = rest(&m);
+        let rep_mod = run(&m, &cons, &mut modified, &hs, &mut st_mod);
+
+        let mut default = ImplicitSolver::new();
+        let mut st_def = rest(&m);
+        let rep_def = run(&m, &cons, &mut default, &hs, &mut st_def);
+
+        for r in rep_full.iter().chain(&rep_mod).chain(&rep_def) {
+            assert!(r.newton_converged, "{strain:?}: {r:?}");
+        }
+        let u_scale = max_abs(&st_full.u);
+        let s_scale = max_abs(&st_full.branch);
+        let l_full = &rep_full.last().unwrap().multipliers;
+        let l_scale = max_abs(l_full);
+        assert!(u_scale > 5e-3, "{strain:?}: the test must deform: {u_scale}");
+        let rel = |a: &State, l: &[f64]| {
+            (
+                max_diff(&a.u, &st_full.u) / u_scale,
+                max_diff(&a.branch, &st_full.branch) / s_scale,
+                max_diff(l, l_full) / l_scale,
+            )
+        };
+        let d_mod = rel(&st_mod, &rep_mod.last().unwrap().multipliers);
+        let d_def = rel(&st_def, &rep_def.last().unwrap().multipliers);
+        println!(
+            "{strain:?}: tangents full {} / modified {} / default {}; iterations {} / {} / {}; \
+             rel. diff. (u, σ, ℓ) modified {d_mod:.2e?}, default {d_def:.2e?}",
+            full.tangent_iterations,
+            modified.tangent_iterations,
+            default.tangent_iterations,
+            full.newton_iterations,
+            modified.newton_iterations,
+            default.newton_iterations,
+        );
+        assert!(d_mod.0 < 1e-9 && d_mod.1 < 1e-9 && d_mod.2 < 1e-9, "{d_mod:?}");
+        assert!(d_def.0 < 1e-5 && d_def.1 < 1e-5 && d_def.2 < 1e-5, "{d_def:?}");
+        assert!(
+            2 * modified.tangent_iterations < full.tangent_iterations,
+            "reuse must save factorizations: {} vs {}",
+            modified.tangent_iterations,
+            full.tangent_iterations
+        );
+    }
+}
+
+/// The condensed Cholesky path and the full KKT LU solve the same system:
+/// same displacements and constraint forces to round-off, for the linear
+/// and a nonlinear measure.
+#[test]
+fn condensed_path_matches_kkt() {
+    for strain in [StrainMeasure::Cauchy, StrainMeasure::Corotational] {
+        let m = model(strain);
+        let hs = step_sizes();
+        let mut a = ImplicitSolver::new();
+        a.newton.rtol = 1e-12;
+        let mut st_a = rest(&m);
+        let rep_a = run(&m, &constraints(&m, false), &mut a, &hs, &mut st_a);
+        let mut b = ImplicitSolver::new();
+        b.newton.rtol = 1e-12;
+        let mut st_b = rest(&m);
+        let rep_b = run(&m, &constraints(&m, true), &mut b, &hs, &mut st_b);
+        let du = max_diff(&st_a.u, &st_b.u) / max_abs(&st_a.u);
+        let la = &rep_a.last().unwrap().multipliers;
+        let lb = &rep_b.last().unwrap().multipliers;
+        let dl = max_diff(la, lb) / max_abs(la);
+        println!("{strain:?}: condensed vs KKT: rel. diff. u {du:.2e}, ℓ {dl:.2e}");
+        assert!(du < 1e-9 && dl < 1e-9, "{strain:?}: {du:e} {dl:e}");
+    }
+}
+
+/// A cache bounded to (almost) nothing refactorizes more but gives bit-for-
+/// bit the same result as the default cache, and holds no more than one
+/// factorization at a time.
+#[test]
+fn bounded_cache_gives_the_same_result() {
+    let m = model(StrainMeasure::Cauchy);
+    let cons = constraints(&m, false);
+    // alternate step sizes so that a cache is useful
+    let hs: Vec<f64> = (0..40).map(|i| if i % 2 == 0 { 0.01 } else { 0.02 }).collect();
+    let mut big = ImplicitSolver::new();
+    let mut st_big = rest(&m);
+    let rep_big = run(&m, &cons, &mut big, &hs, &mut st_big);
+    let mut one = ImplicitSolver::new();
+    let mut st_one = rest(&m);
+    run(&m, &cons, &mut one, &hs[..1], &mut st_one);
+    let one_factor = one.cached_bytes();
+    assert!(one_factor > 0);
+    let mut small = ImplicitSolver::new();
+    small.cache_bytes = 1;
+    let mut st_small = rest(&m);
+    let rep_small = run(&m, &cons, &mut small, &hs, &mut st_small);
+    assert_eq!(st_big, st_small);
+    assert_eq!(rep_big, {
+        // the reports differ only in the factorization counts
+        rep_small
+            .iter()
+            .zip(&rep_big)
+            .map(|(s, b)| StepReport {
+                factorizations: b.factorizations,
+                ..s.clone()
+            })
+            .collect::<Vec<_>>()
+    });
+    assert_eq!(big.factorizations, 2);
+    assert_eq!(small.factorizations, hs.len());
+    assert!(small.cached_bytes() <= one_factor);
+    assert_eq!(big.cached_bytes(), 2 * one_factor);
+}
+
+/// A solver, its caches and the state moved to another thread mid-run give
+/// the same result as a run that stays on this thread (`ImplicitSolver` is
+/// `Send`).
+#[test]
+fn solver_moved_to_another_thread_gives_the_same_result() {
+    let m = model(StrainMeasure::Corotational);
+    let cons = constraints(&m, false);
+    let hs = step_sizes();
+    let (first, second) = hs.split_at(hs.len() / 2);
+    let mut stay = ImplicitSolver::new();
+    let mut st_stay = rest(&m);
+    run(&m, &cons, &mut stay, &hs, &mut st_stay);
+
+    let mut moved = ImplicitSolver::new();
+    let mut st = rest(&m);
+    run(&m, &cons, &mut moved, first, &mut st);
+    let second = second.to_vec();
+    let (m2, cons2) = (m.clone(), cons.clone());
+    let st_moved = std::thread::spawn(move || {
+        let mut st = st;
+        run(&m2, &cons2, &mut moved, &second, &mut st);
+        st
+    })
+    .join()
+    .unwrap();
+    assert_eq!(st_stay, st_moved);
+}
+
+/// The report's Newton fields describe the returned iterate: with one
+/// iteration allowed the step is not converged, its correction exceeds its
+/// tolerance and its residual is large; full Newton drives the residual at
+/// the returned state down quadratically (each extra iteration gains more
+/// than a factor 100 until round-off).
+#[test]
+fn report_residual_describes_the_returned_state() {
+    let m = model(StrainMeasure::Corotational);
+    let cons = constraints(&m, false);
+    let f = vec![0.0; m.n_dofs()];
+    // one large step from rest: strongly nonlinear
+    let h = 0.5;
+    let mut residuals = Vec::new();
+    for max_iter in 1..=4 {
+        let mut s = ImplicitSolver::new();
+        s.newton = NewtonOptions {
+            max_iter,
+            chord_iter: 0,
+            reuse_tangent: false,
+            rtol: 1e-14,
+            atol_rel: 1e-16,
+            ..NewtonOptions::default()
+        };
+        let (_, rep) = s.step(&m, &cons, &rest(&m), h, &f).unwrap();
+        assert_eq!(rep.newton_iterations, max_iter);
+        assert!(!rep.newton_converged);
+        assert!(rep.newton_correction > rep.newton_tolerance, "{rep:?}");
+        assert!(rep.newton_residual.is_finite() && rep.newton_residual > 0.0);
+        residuals.push(rep.newton_residual);
+    }
+    let force_scale = {
+        let mut s = ImplicitSolver::new();
+        let (_, rep) = s.step(&m, &cons, &rest(&m), h, &f).unwrap();
+        assert!(rep.newton_converged);
+        assert!(rep.newton_residual < 1e-6 * max_abs(&rep.multipliers), "{rep:?}");
+        max_abs(&rep.multipliers)
+    };
+    println!("residuals after 1..4 full Newton iterations: {residuals:.3e?} (force scale {force_scale:.3e} N)");
+    assert!(residuals[0] > 1e-3 * force_scale, "{residuals:?}");
+    for k in 1..3 {
+        assert!(residuals[k] < 1e-2 * residuals[k - 1], "{residuals:?}");
+    }
+}
