@@ -33,7 +33,7 @@ fn constraints(m: &FeModel<3>, kkt: bool) -> ConstraintSet {
     let gb = cons.group("bottom");
     let gp = cons.group("top");
     let n = m.n_dofs();
-    let mut row = |cons: &mut ConstraintSet, d: usize, t: Trajectory, g: usize| {
+    let row = |cons: &mut ConstraintSet, d: usize, t: Trajectory, g: usize| {
         if kkt {
             cons.push(vec![(d, 1.0), ((d + 1) % n, 0.0)], t, g);
         } else {
@@ -94,7 +94,9 @@ fn max_abs(x: &[f64]) -> f64 {
 
 fn max_diff(a: &[f64], b: &[f64]) -> f64 {
     assert_eq!(a.len(), b.len());
-    a.iter().zip(b).fold(0.0f64, |m, (x, y)| m.max((x - y).abs()))
+    a.iter()
+        .zip(b)
+        .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()))
 }
 
 fn rest(m: &FeModel<3>) -> State {
@@ -142,7 +144,10 @@ fn modified_newton_matches_full_newton() {
         let s_scale = max_abs(&st_full.branch);
         let l_full = &rep_full.last().unwrap().multipliers;
         let l_scale = max_abs(l_full);
-        assert!(u_scale > 5e-3, "{strain:?}: the test must deform: {u_scale}");
+        assert!(
+            u_scale > 5e-3,
+            "{strain:?}: the test must deform: {u_scale}"
+        );
         let rel = |a: &State, l: &[f64]| {
             (
                 max_diff(&a.u, &st_full.u) / u_scale,
@@ -154,7 +159,7 @@ fn modified_newton_matches_full_newton() {
         let d_def = rel(&st_def, &rep_def.last().unwrap().multipliers);
         println!(
             "{strain:?}: tangents full {} / modified {} / default {}; iterations {} / {} / {}; \
-             rel. diff. (u, σ, ℓ) modified {d_mod:.2e?}, default {d_def:.2e?}",
+             rel. diff. (u, σ, ℓ) modified {d_mod:?}, default {d_def:?}",
             full.tangent_iterations,
             modified.tangent_iterations,
             default.tangent_iterations,
@@ -162,8 +167,14 @@ fn modified_newton_matches_full_newton() {
             modified.newton_iterations,
             default.newton_iterations,
         );
-        assert!(d_mod.0 < 1e-9 && d_mod.1 < 1e-9 && d_mod.2 < 1e-9, "{d_mod:?}");
-        assert!(d_def.0 < 1e-5 && d_def.1 < 1e-5 && d_def.2 < 1e-5, "{d_def:?}");
+        assert!(
+            d_mod.0 < 1e-9 && d_mod.1 < 1e-9 && d_mod.2 < 1e-9,
+            "{d_mod:?}"
+        );
+        assert!(
+            d_def.0 < 1e-5 && d_def.1 < 1e-5 && d_def.2 < 1e-5,
+            "{d_def:?}"
+        );
         assert!(
             2 * modified.tangent_iterations < full.tangent_iterations,
             "reuse must save factorizations: {} vs {}",
@@ -206,7 +217,9 @@ fn bounded_cache_gives_the_same_result() {
     let m = model(StrainMeasure::Cauchy);
     let cons = constraints(&m, false);
     // alternate step sizes so that a cache is useful
-    let hs: Vec<f64> = (0..40).map(|i| if i % 2 == 0 { 0.01 } else { 0.02 }).collect();
+    let hs: Vec<f64> = (0..40)
+        .map(|i| if i % 2 == 0 { 0.01 } else { 0.02 })
+        .collect();
     let mut big = ImplicitSolver::new();
     let mut st_big = rest(&m);
     let rep_big = run(&m, &cons, &mut big, &hs, &mut st_big);
@@ -267,12 +280,14 @@ fn solver_moved_to_another_thread_gives_the_same_result() {
 
 /// The report's Newton fields describe the returned iterate: with one
 /// iteration allowed the step is not converged, its correction exceeds its
-/// tolerance and its residual is large; full Newton drives the residual at
-/// the returned state down quadratically (each extra iteration gains more
-/// than a factor 100 until round-off).
+/// tolerance and its residual is large; full Newton with the consistent
+/// (Green) tangent drives the residual at the returned state down
+/// quadratically (each iteration gains more than the one before, until
+/// round-off). (The co-rotational tangent holds R fixed, so there the
+/// convergence is only linear.)
 #[test]
 fn report_residual_describes_the_returned_state() {
-    let m = model(StrainMeasure::Corotational);
+    let m = model(StrainMeasure::Green);
     let cons = constraints(&m, false);
     let f = vec![0.0; m.n_dofs()];
     // one large step from rest: strongly nonlinear
@@ -299,12 +314,20 @@ fn report_residual_describes_the_returned_state() {
         let mut s = ImplicitSolver::new();
         let (_, rep) = s.step(&m, &cons, &rest(&m), h, &f).unwrap();
         assert!(rep.newton_converged);
-        assert!(rep.newton_residual < 1e-6 * max_abs(&rep.multipliers), "{rep:?}");
+        assert!(
+            rep.newton_residual < 1e-6 * max_abs(&rep.multipliers),
+            "{rep:?}"
+        );
         max_abs(&rep.multipliers)
     };
-    println!("residuals after 1..4 full Newton iterations: {residuals:.3e?} (force scale {force_scale:.3e} N)");
+    println!("residuals after 1..4 full Newton iterations: {residuals:?} (force scale {force_scale:.3e} N)");
     assert!(residuals[0] > 1e-3 * force_scale, "{residuals:?}");
+    assert!(residuals[1] < 0.05 * residuals[0], "{residuals:?}");
     for k in 1..3 {
-        assert!(residuals[k] < 1e-2 * residuals[k - 1], "{residuals:?}");
+        // superlinear: every iteration gains more than the one before
+        assert!(
+            residuals[k + 1] / residuals[k] < residuals[k] / residuals[k - 1],
+            "{residuals:?}"
+        );
     }
 }

@@ -64,6 +64,8 @@
 use super::constraints::ConstraintSet;
 use super::model::FeModel;
 use super::state::{State, StepReport};
+use super::voigt::strain_to_voigt;
+use super::Kinematics;
 use crate::linalg::{LinalgError, SparseLu, Triplets};
 use crate::material::Kappa;
 use condensed::{CondensedFactor, CondensedPattern};
@@ -71,6 +73,7 @@ use nalgebra::SMatrix;
 use std::sync::Arc;
 
 mod condensed;
+mod rotation;
 
 /// Per-region step coefficients.
 #[derive(Debug, Clone, Copy)]
@@ -279,6 +282,10 @@ pub struct ImplicitSolver {
     tangent: Option<(FactorKey, Arc<Factor>)>,
     /// Assembly buffer of the condensed values.
     values: Vec<f64>,
+    /// Polar rotation of each element at the last co-rotational iterate
+    /// (column-major D × D per element, NaN = none), the warm start of the
+    /// next polar decomposition.
+    rotations: Vec<f64>,
     /// Bound of the linear-matrix cache (bytes), default
     /// [`DEFAULT_CACHE_BYTES`]; the most recent factorization is always
     /// kept. Peak memory of a long run is about this plus one tangent plus
@@ -307,6 +314,7 @@ impl Default for ImplicitSolver {
             kkt_patterns: Vec::new(),
             tangent: None,
             values: Vec::new(),
+            rotations: Vec::new(),
             cache_bytes: DEFAULT_CACHE_BYTES,
             factorizations: 0,
             newton: NewtonOptions::default(),
@@ -341,6 +349,7 @@ impl ImplicitSolver {
         self.kkt_patterns.clear();
         self.tangent = None;
         self.values = Vec::new();
+        self.rotations = Vec::new();
         self.last_strain = None;
     }
 
@@ -383,7 +392,11 @@ impl ImplicitSolver {
             .chain(self.kkt_patterns.iter().copied())
             .collect();
         self.cache.retain_patterns(&keep);
-        if self.tangent.as_ref().is_some_and(|t| !keep.contains(&t.0 .2)) {
+        if self
+            .tangent
+            .as_ref()
+            .is_some_and(|t| !keep.contains(&t.0 .2))
+        {
             self.tangent = None;
         }
         Ok(built)
@@ -576,8 +589,31 @@ impl ImplicitSolver {
         let targets: Vec<f64> = cons.rows.iter().map(|r| r.target.eval(t1)[0]).collect();
 
         // stress σ_tot = hist + k D̂ (E − E_n) of element e at displacement u
-        let stress = |e: usize, el: &super::ElementData<D>, u: &[f64]| {
-            let kin = el.kinematics(measure, u);
+        // co-rotational tetrahedra in the optimised path: the polar rotation
+        // of each element starts from the element's previous one
+        let warm = D == 3 && measure == super::StrainMeasure::Corotational && opts.reuse_tangent;
+        let mut rots = std::mem::take(&mut self.rotations);
+        if warm && rots.len() != ne * D * D {
+            rots.clear();
+            rots.resize(ne * D * D, f64::NAN);
+        }
+        let mut stress = |e: usize, el: &super::ElementData<D>, u: &[f64]| {
+            let kin = if warm {
+                let f = el.deformation_gradient(u);
+                let slot = &mut rots[e * D * D..(e + 1) * D * D];
+                let prev =
+                    (!slot[0].is_nan()).then(|| SMatrix::<f64, D, D>::from_column_slice(slot));
+                let r = rotation::polar_rotation_from(&f, prev.as_ref());
+                slot.copy_from_slice(r.as_slice());
+                let mut strain = [0.0; 6];
+                strain_to_voigt(
+                    &(r.transpose() * f - SMatrix::<f64, D, D>::identity()),
+                    &mut strain,
+                );
+                Kinematics { f, g: r, strain }
+            } else {
+                el.kinematics(measure, u)
+            };
             let c = &coefs[el.region];
             let dh = &model.dhat_flat[el.region];
             let mut de = [0.0; 6];
@@ -688,8 +724,7 @@ impl ImplicitSolver {
                     use_tangent = true;
                     refactor = true;
                 }
-            } else if !opts.reuse_tangent
-                || (prev_norm.is_finite() && rho > opts.reuse_contraction)
+            } else if !opts.reuse_tangent || (prev_norm.is_finite() && rho > opts.reuse_contraction)
             {
                 refactor = true;
             }
@@ -734,6 +769,9 @@ impl ImplicitSolver {
             }
         }
         let residual = res.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+        if warm {
+            self.rotations = rots;
+        }
         self.last_strain = Some((measure, next.u.clone(), e1));
         Ok((
             next,
@@ -749,4 +787,3 @@ impl ImplicitSolver {
         ))
     }
 }
-

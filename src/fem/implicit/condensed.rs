@@ -114,7 +114,9 @@ impl CondensedPattern {
                     }
                 }
             }
-            None => mass_entries.extend(model.mass_diag.iter().enumerate().map(|(d, &m)| (d, d, m))),
+            None => {
+                mass_entries.extend(model.mass_diag.iter().enumerate().map(|(d, &m)| (d, d, m)))
+            }
         }
         let elem_entry = |el: &ElementData<D>, k: usize| -> (usize, usize) {
             // k = ((a·nn + b)·D + i)·D + j
@@ -248,11 +250,6 @@ impl CondensedPattern {
     /// Number of value slots (K_ff lower triangle + coupling).
     pub fn n_slots(&self) -> usize {
         self.row_idx.len() + self.cpl_col.len()
-    }
-
-    /// Nonzeros of the Cholesky factor L.
-    pub fn factor_len(&self) -> usize {
-        self.symbolic.len_val()
     }
 
     /// Assembles `mass_scale · M + Σ_e (element matrix e)` into `vals`
