@@ -31,6 +31,11 @@ pub struct Rk4Solver {
     cache: Option<(u64, Arc<SparseLu>)>,
 }
 
+const _: fn() = || {
+    fn send_sync<T: Send + Sync>() {}
+    send_sync::<Rk4Solver>();
+};
+
 impl Default for Rk4Solver {
     fn default() -> Self {
         Self::new(2000.0)
