@@ -8,7 +8,7 @@ use rheograsp::mesh::box3d::box_tets;
 use rheograsp::mesh::gmsh::{load_msh2, load_msh3, parse_msh3, MeshFileError};
 use rheograsp::mesh::structured::{rectangle, DiagonalPattern};
 use rheograsp::mesh::{signed_measure, Mesh};
-use rheograsp::output::vtk::{write_pvd, write_vtu, Field, VtkError};
+use rheograsp::output::vtk::{write_pvd, write_vtu, Field, VtkError, VTK_TETRA, VTK_TRIANGLE};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -369,6 +369,92 @@ fn gmsh_rectangle_2d() {
         err.contains("binary.msh") && err.contains("tetrahedra"),
         "{err}"
     );
+}
+
+/// Node tag -> position and the tetrahedra (node tags, file order) with
+/// their volume entity's first physical tag, read by the independent
+/// `mshio` parser. Its node blocks keep their tags only when the file's
+/// tags are sparse; dense files (Gmsh's default) number the nodes
+/// `min_tag..` in file order.
+#[allow(clippy::type_complexity)]
+fn mshio_read(path: &Path) -> (HashMap<u64, [f64; 3]>, Vec<([u64; 4], Option<i32>)>) {
+    let data = std::fs::read(path).unwrap();
+    let msh = mshio::parse_msh_bytes(&data).unwrap_or_else(|e| panic!("mshio: {e:?}"));
+    let nodes = msh.data.nodes.expect("mshio: no $Nodes");
+    let mut tags = HashMap::new();
+    let mut next = nodes.min_node_tag;
+    for b in &nodes.node_blocks {
+        let mut in_block: Vec<(usize, u64)> = match &b.node_tags {
+            Some(map) => map.iter().map(|(&t, &i)| (i, t)).collect(),
+            None => (0..b.nodes.len()).map(|i| (i, next + i as u64)).collect(),
+        };
+        in_block.sort_unstable();
+        for (i, t) in in_block {
+            let n = &b.nodes[i];
+            assert!(tags.insert(t, [n.x, n.y, n.z]).is_none(), "node tag {t} twice");
+        }
+        next += b.nodes.len() as u64;
+    }
+    let volumes: HashMap<i32, Option<i32>> = msh
+        .data
+        .entities
+        .expect("mshio: no $Entities")
+        .volumes
+        .iter()
+        .map(|v| (v.tag, v.physical_tags.first().copied()))
+        .collect();
+    let mut tets = Vec::new();
+    for b in &msh.data.elements.expect("mshio: no $Elements").element_blocks {
+        if b.element_type == mshio::ElementType::Tet4 {
+            let phys = volumes.get(&b.entity_tag).copied().flatten();
+            for e in &b.elements {
+                tets.push(([e.nodes[0], e.nodes[1], e.nodes[2], e.nodes[3]], phys));
+            }
+        }
+    }
+    (tags, tets)
+}
+
+/// The reader agrees with `mshio`, an independent MSH 4.1 parser, on real
+/// Gmsh files (ASCII and binary): the same tetrahedra in file order, with
+/// the same corner positions (as a set: the reader may flip an element),
+/// and the same region partition (same physical tag = same region).
+#[test]
+fn gmsh_reader_agrees_with_mshio() {
+    let dir = tempfile::tempdir().unwrap();
+    let (ascii, binary) = gmsh_pair("box_layers.geo", 3, dir.path());
+    for path in [&ascii, &binary] {
+        let (mesh, _) = load_msh3(path).unwrap();
+        let (pos, tets) = mshio_read(path);
+        assert_eq!(tets.len(), mesh.n_elements(), "{}", path.display());
+        let key = |p: [f64; 3]| p.map(f64::to_bits);
+        let mut region_of_phys: HashMap<Option<i32>, usize> = HashMap::new();
+        for (e, (tags, phys)) in tets.iter().enumerate() {
+            let mut theirs: Vec<[u64; 3]> = tags.iter().map(|t| key(pos[t])).collect();
+            let mut ours: Vec<[u64; 3]> = mesh
+                .element_positions(e)
+                .iter()
+                .map(|p| key([p.x, p.y, p.z]))
+                .collect();
+            theirs.sort_unstable();
+            ours.sort_unstable();
+            assert_eq!(ours, theirs, "tet {e} of {}", path.display());
+            let r = *region_of_phys.entry(*phys).or_insert(mesh.regions[e]);
+            assert_eq!(r, mesh.regions[e], "tet {e}: region");
+        }
+        assert_eq!(region_of_phys.len(), 2, "two layers");
+        // Every mesh node is a node of the file, each used once.
+        let mut file_nodes: Vec<[u64; 3]> = tets
+            .iter()
+            .flat_map(|(t, _)| t.iter().map(|t| key(pos[t])))
+            .collect();
+        file_nodes.sort_unstable();
+        file_nodes.dedup();
+        let mut mesh_nodes: Vec<[u64; 3]> =
+            mesh.nodes.iter().map(|p| key([p.x, p.y, p.z])).collect();
+        mesh_nodes.sort_unstable();
+        assert_eq!(mesh_nodes, file_nodes);
+    }
 }
 
 // ---------------------------------------------------------------------------
@@ -762,39 +848,55 @@ fn garbled_binary_never_panics() {
 // VTK
 // ---------------------------------------------------------------------------
 
-/// The text of `<DataArray ... Name="name" ...>` inside `xml`, split into
-/// numbers, and the opening tag.
-fn data_array(xml: &str, name: &str) -> (String, Vec<f64>) {
-    let key = format!("Name=\"{name}\"");
-    let start = xml
-        .match_indices("<DataArray")
-        .map(|(i, _)| i)
-        .find(|&i| xml[i..].split('>').next().unwrap().contains(&key))
-        .unwrap_or_else(|| panic!("no DataArray {name}"));
-    let tag_end = start + xml[start..].find('>').unwrap();
-    let end = tag_end + xml[tag_end..].find("</DataArray>").unwrap();
-    let values = xml[tag_end + 1..end]
-        .split_whitespace()
-        .map(|t| t.parse::<f64>().unwrap())
-        .collect();
-    (xml[start..=tag_end].to_string(), values)
+/// A `.vtu` read back with `vtkio` (its XML reader, independent of the
+/// writer's code path): points, cells, and the point / cell arrays by name.
+struct ReadVtu {
+    points: Vec<f64>,
+    connectivity: Vec<u64>,
+    offsets: Vec<u64>,
+    types: Vec<u8>,
+    /// name -> (components, values as f64)
+    point: HashMap<String, (usize, Vec<f64>)>,
+    cell: HashMap<String, (usize, Vec<f64>)>,
 }
 
-fn points_array(xml: &str) -> Vec<f64> {
-    let p = xml.find("<Points>").unwrap();
-    let tag_end = p + xml[p..].find('>').unwrap() + 1;
-    let tag_end = tag_end + xml[tag_end..].find('>').unwrap();
-    let end = tag_end + xml[tag_end..].find("</DataArray>").unwrap();
-    xml[tag_end + 1..end]
-        .split_whitespace()
-        .map(|t| t.parse().unwrap())
-        .collect()
-}
-
-fn attr_usize(xml: &str, attr: &str) -> usize {
-    let key = format!("{attr}=\"");
-    let i = xml.find(&key).unwrap() + key.len();
-    xml[i..].split('"').next().unwrap().parse().unwrap()
+fn read_vtu(path: &Path) -> ReadVtu {
+    use vtkio::model::{Attribute, DataSet, Piece, VertexNumbers};
+    let vtk = vtkio::Vtk::import(path).unwrap_or_else(|e| panic!("vtkio: {e}"));
+    let DataSet::UnstructuredGrid { pieces, .. } = vtk.data else {
+        panic!("not an UnstructuredGrid")
+    };
+    assert_eq!(pieces.len(), 1);
+    let Piece::Inline(piece) = pieces.into_iter().next().unwrap() else {
+        panic!("piece not inline")
+    };
+    let arrays = |attrs: Vec<Attribute>| {
+        attrs
+            .into_iter()
+            .map(|a| match a {
+                Attribute::DataArray(d) => {
+                    let nc = d.num_comp();
+                    (d.name, (nc, d.data.cast_into::<f64>().unwrap()))
+                }
+                Attribute::Field { name, .. } => panic!("unexpected field {name}"),
+            })
+            .collect::<HashMap<_, _>>()
+    };
+    let (connectivity, offsets) = match piece.cells.cell_verts {
+        VertexNumbers::XML {
+            connectivity,
+            offsets,
+        } => (connectivity, offsets),
+        VertexNumbers::Legacy { .. } => panic!("legacy cells in XML"),
+    };
+    ReadVtu {
+        points: piece.points.cast_into::<f64>().unwrap(),
+        connectivity,
+        offsets,
+        types: piece.cells.types.iter().map(|&t| t as u8).collect(),
+        point: arrays(piece.data.point),
+        cell: arrays(piece.data.cell),
+    }
 }
 
 #[test]
@@ -823,42 +925,38 @@ fn vtu_3d_round_trip() {
     )
     .unwrap();
     let xml = std::fs::read_to_string(&path).unwrap();
-    assert!(xml.starts_with("<?xml"));
+    assert!(xml.starts_with("<?xml") || xml.starts_with("<VTKFile"));
     assert!(xml.contains("type=\"UnstructuredGrid\""));
-    assert_eq!(attr_usize(&xml, "NumberOfPoints"), mesh.n_nodes());
-    assert_eq!(attr_usize(&xml, "NumberOfCells"), mesh.n_elements());
+    assert!(xml.contains(&format!("NumberOfPoints=\"{}\"", mesh.n_nodes())));
+    assert!(xml.contains(&format!("NumberOfCells=\"{}\"", mesh.n_elements())));
 
-    let (_, conn) = data_array(&xml, "connectivity");
-    let conn: Vec<usize> = conn.iter().map(|&v| v as usize).collect();
+    let v = read_vtu(&path);
+    let conn: Vec<usize> = v.connectivity.iter().map(|&n| n as usize).collect();
     assert_eq!(conn, mesh.elements);
-    let (_, offsets) = data_array(&xml, "offsets");
-    let expected: Vec<f64> = (1..=mesh.n_elements()).map(|c| (4 * c) as f64).collect();
-    assert_eq!(offsets, expected);
-    let (_, types) = data_array(&xml, "types");
-    assert_eq!(types.len(), mesh.n_elements());
-    assert!(types.iter().all(|&t| t == 10.0));
+    let expected: Vec<u64> = (1..=mesh.n_elements() as u64).map(|c| 4 * c).collect();
+    assert_eq!(v.offsets, expected);
+    assert_eq!(v.types, vec![VTK_TETRA; mesh.n_elements()]);
 
-    let pts = points_array(&xml);
-    assert_eq!(pts.len(), 3 * mesh.n_nodes());
+    assert_eq!(v.points.len(), 3 * mesh.n_nodes());
     for (i, p) in mesh.nodes.iter().enumerate() {
-        assert_eq!(&pts[3 * i..3 * i + 3], p.as_slice(), "point {i}");
+        assert_eq!(&v.points[3 * i..3 * i + 3], p.as_slice(), "point {i}");
     }
-    let (tag, disp) = data_array(&xml, "displacement");
-    assert!(tag.contains("NumberOfComponents=\"3\""));
+    let (nc, disp) = &v.point["displacement"];
+    assert_eq!(*nc, 3);
     for (i, p) in mesh.nodes.iter().enumerate() {
         let d = Vector3::new(disp[3 * i], disp[3 * i + 1], disp[3 * i + 2]);
+        // u = x - X, computed in floating point from x = X + u.
+        let expected = x[i] - p;
+        assert_eq!(d, expected, "node {i}");
         assert!((d - u(p)).norm() < 1e-17, "node {i}: {d:?} vs {:?}", u(p));
     }
-    let (_, t) = data_array(&xml, "temperature");
-    assert_eq!(t, temp, "values are written exactly (shortest round-trip)");
-    let (_, s) = data_array(&xml, "strain");
+    assert_eq!(v.point["temperature"], (1, temp), "values written exactly");
     let flat: Vec<f64> = strain.iter().flat_map(|v| [v.x, v.y, v.z]).collect();
-    assert_eq!(s, flat);
-    let (_, r) = data_array(&xml, "region");
-    assert_eq!(
-        r,
-        mesh.regions.iter().map(|&r| r as f64).collect::<Vec<_>>()
-    );
+    assert_eq!(v.cell["strain"], (3, flat));
+    let regions: Vec<f64> = mesh.regions.iter().map(|&r| r as f64).collect();
+    assert_eq!(v.cell["region"], (1, regions));
+    assert_eq!(v.point.len(), 2);
+    assert_eq!(v.cell.len(), 2);
 }
 
 #[test]
@@ -884,34 +982,27 @@ fn vtu_2d_pads_z() {
         )],
     )
     .unwrap();
-    let xml = std::fs::read_to_string(&path).unwrap();
-    assert_eq!(attr_usize(&xml, "NumberOfPoints"), mesh.n_nodes());
-    assert_eq!(attr_usize(&xml, "NumberOfCells"), mesh.n_elements());
-    let (_, conn) = data_array(&xml, "connectivity");
+    let v = read_vtu(&path);
+    assert_eq!(v.points.len(), 3 * mesh.n_nodes());
     assert_eq!(
-        conn.iter().map(|&v| v as usize).collect::<Vec<_>>(),
+        v.connectivity.iter().map(|&n| n as usize).collect::<Vec<_>>(),
         mesh.elements
     );
-    let (_, offsets) = data_array(&xml, "offsets");
     assert_eq!(
-        offsets.last().copied(),
-        Some((3 * mesh.n_elements()) as f64)
+        v.offsets.last().copied(),
+        Some(3 * mesh.n_elements() as u64)
     );
-    let (_, types) = data_array(&xml, "types");
-    assert!(types.len() == mesh.n_elements() && types.iter().all(|&t| t == 5.0));
-    let pts = points_array(&xml);
+    assert_eq!(v.types, vec![VTK_TRIANGLE; mesh.n_elements()]);
     for (i, p) in mesh.nodes.iter().enumerate() {
-        assert_eq!(&pts[3 * i..3 * i + 3], &[p.x, p.y, 0.0]);
+        assert_eq!(&v.points[3 * i..3 * i + 3], &[p.x, p.y, 0.0]);
     }
-    let (_, disp) = data_array(&xml, "displacement");
+    let (_, disp) = &v.point["displacement"];
     for (i, p) in mesh.nodes.iter().enumerate() {
         let d = [disp[3 * i], disp[3 * i + 1], disp[3 * i + 2]];
         assert!((d[0] - 0.5 * p.x).abs() < 1e-17 && (d[1] - 0.5 * p.y).abs() < 1e-17);
         assert_eq!(d[2], 0.0);
     }
-    let (tag, s) = data_array(&xml, "stress");
-    assert!(tag.contains("NumberOfComponents=\"3\""));
-    assert_eq!(s, stress);
+    assert_eq!(v.cell["stress"], (3, stress));
 }
 
 #[test]
@@ -958,7 +1049,8 @@ fn vtu_errors_leave_no_file() {
     write_vtu(&path, &mesh, None, &[], &[]).unwrap();
     assert!(std::fs::read_to_string(&path)
         .unwrap()
-        .ends_with("</VTKFile>\n"));
+        .trim_end()
+        .ends_with("</VTKFile>"));
     assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
     // Missing folder: an I/O error naming the path.
     let err = write_vtu(&dir.path().join("no/such/dir.vtu"), &mesh, None, &[], &[]).unwrap_err();

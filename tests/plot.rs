@@ -426,15 +426,16 @@ fn shapes_plot_overlays_wireframes_with_equal_scales() {
         .collect();
     assert_eq!(
         closed.len(),
-        2 * 3,
-        "one closed polyline per triangle and shape"
+        2 * 2,
+        "one closed polyline per triangle of the first and last shape"
     );
     for (k, &color) in SERIES_COLORS.iter().take(3).enumerate() {
         let mine: Vec<&&Tag> = closed
             .iter()
             .filter(|t| same_color(&t.attrs["stroke"], color))
             .collect();
-        assert_eq!(mine.len(), 2, "shape {k} in its own colour");
+        let expected = if k == 1 { 0 } else { 2 };
+        assert_eq!(mine.len(), expected, "shape {k}: full mesh only first/last");
         for t in mine {
             let p = points_of(t);
             assert_eq!(p[0], p[3], "triangle outline closed");
@@ -463,6 +464,88 @@ fn shapes_plot_overlays_wireframes_with_equal_scales() {
     let h = (first[2].1 - first[1].1).abs();
     assert!(w > 100.0, "square too small: {w}");
     assert!((w - h).abs() <= 2.0, "unequal scales: {w} x {h}");
+}
+
+/// A structured `nx × ny` grid of the rectangle `[0, w] × [0, h]`, each
+/// cell split into two triangles: (nodes, triangles). Its boundary has
+/// `2 (nx + ny)` nodes.
+fn grid(nx: usize, ny: usize, w: f64, h: f64) -> (Vec<[f64; 2]>, Vec<[usize; 3]>) {
+    let id = |i: usize, j: usize| j * (nx + 1) + i;
+    let mut nodes = Vec::new();
+    for j in 0..=ny {
+        for i in 0..=nx {
+            nodes.push([w * i as f64 / nx as f64, h * j as f64 / ny as f64]);
+        }
+    }
+    let mut tris = Vec::new();
+    for j in 0..ny {
+        for i in 0..nx {
+            tris.push([id(i, j), id(i + 1, j), id(i + 1, j + 1)]);
+            tris.push([id(i, j), id(i + 1, j + 1), id(i, j + 1)]);
+        }
+    }
+    (nodes, tris)
+}
+
+#[test]
+fn shapes_plot_draws_outlines_and_two_full_meshes() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("shapes7.svg");
+    let (nx, ny) = (12, 5);
+    let (nodes, tris) = grid(nx, ny, 0.06, 0.025);
+    let n_boundary = 2 * (nx + ny);
+    // seven instants: squashed progressively, then recovering
+    let squash = [1.0, 0.9, 0.8, 0.75, 0.8, 0.9, 0.95];
+    let shapes: Vec<(String, Vec<[f64; 2]>)> = squash
+        .iter()
+        .enumerate()
+        .map(|(k, &s)| {
+            let pts = nodes
+                .iter()
+                .map(|p| [p[0] * (1.0 + 0.5 * (1.0 - s)), p[1] * s])
+                .collect();
+            (format!("t{k}"), pts)
+        })
+        .collect();
+    write_shapes_plot(&path, "seven instants", &tris, &shapes).unwrap();
+    let tags = read_tags(&path);
+    let lines = polylines(&tags);
+    for (k, &color) in SERIES_COLORS.iter().take(7).enumerate() {
+        let mine: Vec<&&Tag> = lines
+            .iter()
+            .filter(|t| same_color(&t.attrs["stroke"], color))
+            .collect();
+        let outlines: Vec<Vec<(f64, f64)>> = mine
+            .iter()
+            .map(|t| points_of(t))
+            .filter(|p| p.len() == n_boundary + 1)
+            .collect();
+        assert_eq!(outlines.len(), 1, "instant {k}: one outline");
+        let o = &outlines[0];
+        assert_eq!(o[0], o[n_boundary], "instant {k}: outline closed");
+        let mut distinct: Vec<(i64, i64)> = o[..n_boundary]
+            .iter()
+            .map(|p| ((p.0 * 100.0).round() as i64, (p.1 * 100.0).round() as i64))
+            .collect();
+        distinct.sort_unstable();
+        distinct.dedup();
+        assert_eq!(distinct.len(), n_boundary, "instant {k}: boundary nodes once each");
+        // consecutive outline points are one cell edge apart (a walk along the boundary)
+        let xs: Vec<f64> = o.iter().map(|p| p.0).collect();
+        let ys: Vec<f64> = o.iter().map(|p| p.1).collect();
+        let span = |v: &[f64]| v.iter().cloned().fold(f64::MIN, f64::max) - v.iter().cloned().fold(f64::MAX, f64::min);
+        let (dx, dy) = (span(&xs) / nx as f64, span(&ys) / ny as f64);
+        for w in o.windows(2) {
+            let (ex, ey) = ((w[1].0 - w[0].0).abs(), (w[1].1 - w[0].1).abs());
+            let along_x = (ex - dx).abs() < 1.0 && ey < 1.0;
+            let along_y = ex < 1.0 && (ey - dy).abs() < 1.0;
+            assert!(along_x || along_y, "instant {k}: jump {w:?}");
+        }
+        let triangles = mine.iter().filter(|t| points_of(t).len() == 4).count();
+        let expected = if k == 0 || k == 6 { tris.len() } else { 0 };
+        assert_eq!(triangles, expected, "instant {k}: full mesh only first and last");
+        assert!(has_text(&tags, &format!("t{k}")), "legend t{k}");
+    }
 }
 
 #[test]

@@ -559,6 +559,8 @@ enum Layer {
         label: String,
         color: RGBColor,
         opacity: f64,
+        /// Stroke width in pixels.
+        width: u32,
         lines: Vec<Vec<(f64, f64)>>,
     },
     /// Filled circles.
@@ -611,9 +613,10 @@ fn render_equal_aspect(
                     label,
                     color,
                     opacity,
+                    width,
                     lines,
                 } => {
-                    let (color, style) = (*color, color.mix(*opacity).stroke_width(1));
+                    let (color, style) = (*color, color.mix(*opacity).stroke_width(*width));
                     let ann = chart
                         .draw_series(lines.iter().map(|l| PathElement::new(l.clone(), style)))
                         .map_err(draw_err)?;
@@ -668,14 +671,27 @@ fn render_equal_aspect(
     Ok(buf)
 }
 
-/// Writes mesh wireframes of several node-position sets of the same mesh
-/// (e.g. initial, held and final shape), overlaid in distinct colours
-/// ([`SERIES_COLORS`] in order) with equal axis scales and a legend.
+/// Opacity of the full-mesh wireframes of the first and last shape in
+/// [`write_shapes_plot`] (their outlines are drawn opaque).
+pub const SHAPE_MESH_OPACITY: f64 = 0.35;
+/// Stroke width (pixels) of the shape outlines in [`write_shapes_plot`];
+/// mesh edges are 1 pixel wide.
+pub const SHAPE_OUTLINE_WIDTH: u32 = 2;
+
+/// Writes several node-position sets of the same triangle mesh (e.g. the
+/// shapes of a trial at successive instants) with equal axis scales and a
+/// legend, shape `k` in colour `k` of [`SERIES_COLORS`].
+///
+/// Every shape is drawn as its **boundary outline**: one closed polyline
+/// per boundary loop (edges of exactly one triangle), in loop order, its
+/// first point repeated at the end. Only the **first and last** shapes are
+/// also drawn as full wireframes (each triangle one closed 4-point
+/// polyline, at opacity [`SHAPE_MESH_OPACITY`]), so that up to ten shapes
+/// of a fine mesh stay readable.
 ///
 /// * `triangles` — node ids of each triangle, all `< n_nodes`;
 /// * `shapes` — `(label, node positions in m)`, every set with the same
-///   number of nodes. Each triangle of each shape is drawn as one closed
-///   polyline (4 points).
+///   number of nodes.
 pub fn write_shapes_plot(
     path: &Path,
     title: &str,
@@ -707,30 +723,91 @@ pub fn write_shapes_plot(
             )));
         }
     }
+    let loops = boundary_loops(triangles);
     let all = || shapes.iter().flat_map(|(_, v)| v.iter());
     let bx = min_max(all().map(|p| &p[0]));
     let by = min_max(all().map(|p| &p[1]));
-    let layers: Vec<Layer> = shapes
-        .iter()
-        .enumerate()
-        .map(|(k, (label, nodes))| Layer::Lines {
+    let last = shapes.len() - 1;
+    let mut layers = Vec::with_capacity(shapes.len() + 2);
+    for (k, (_, nodes)) in shapes.iter().enumerate() {
+        if k == 0 || k == last {
+            layers.push(Layer::Lines {
+                label: String::new(),
+                color: rgb(k),
+                opacity: SHAPE_MESH_OPACITY,
+                width: 1,
+                lines: triangles
+                    .iter()
+                    .map(|t| {
+                        let p = |i: usize| (nodes[t[i]][0], nodes[t[i]][1]);
+                        vec![p(0), p(1), p(2), p(0)]
+                    })
+                    .collect(),
+            });
+        }
+    }
+    for (k, (label, nodes)) in shapes.iter().enumerate() {
+        layers.push(Layer::Lines {
             label: label.clone(),
             color: rgb(k),
             opacity: 1.0,
-            lines: triangles
+            width: SHAPE_OUTLINE_WIDTH,
+            lines: loops
                 .iter()
-                .map(|t| {
-                    let p = |i: usize| (nodes[t[i]][0], nodes[t[i]][1]);
-                    vec![p(0), p(1), p(2), p(0)]
-                })
+                .map(|l| l.iter().map(|&i| (nodes[i][0], nodes[i][1])).collect())
                 .collect(),
-        })
-        .collect();
+        });
+    }
     let svg = render_equal_aspect(title, bx, by, &layers).map_err(|message| PlotError::Draw {
         path: path.to_path_buf(),
         message,
     })?;
     write_atomic(path, &svg)
+}
+
+/// The boundary of a triangle mesh as node loops: the edges that belong to
+/// exactly one triangle, chained end to end. Each closed loop lists its
+/// nodes in order with the first repeated at the end; at a node where the
+/// boundary touches itself (more than two boundary edges) the walk takes
+/// the edges in id order, which still covers every boundary edge exactly
+/// once. Loops start at their smallest node id and are sorted by it.
+pub fn boundary_loops(triangles: &[[usize; 3]]) -> Vec<Vec<usize>> {
+    use std::collections::{BTreeMap, BTreeSet};
+    let mut count: BTreeMap<(usize, usize), usize> = BTreeMap::new();
+    for t in triangles {
+        for (a, b) in [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])] {
+            *count.entry((a.min(b), a.max(b))).or_default() += 1;
+        }
+    }
+    let mut adjacent: BTreeMap<usize, BTreeSet<usize>> = BTreeMap::new();
+    for (&(a, b), &c) in &count {
+        if c == 1 {
+            adjacent.entry(a).or_default().insert(b);
+            adjacent.entry(b).or_default().insert(a);
+        }
+    }
+    let mut loops = Vec::new();
+    while let Some((&start, _)) = adjacent.iter().find(|(_, nb)| !nb.is_empty()) {
+        let mut path = vec![start];
+        let mut at = start;
+        loop {
+            let Some(&next) = adjacent.get(&at).and_then(|nb| nb.first()) else {
+                break; // an open chain (only for a degenerate boundary)
+            };
+            for (x, y) in [(at, next), (next, at)] {
+                if let Some(nb) = adjacent.get_mut(&x) {
+                    nb.remove(&y);
+                }
+            }
+            path.push(next);
+            at = next;
+            if at == start {
+                break;
+            }
+        }
+        loops.push(path);
+    }
+    loops
 }
 
 /// Writes measured marker positions (filled circles) against fitted ones
@@ -769,6 +846,7 @@ pub fn write_markers_plot(path: &Path, title: &str, sets: &[MarkerSet]) -> Resul
             label: String::new(),
             color,
             opacity: 0.4,
+            width: 1,
             lines: s
                 .measured
                 .iter()

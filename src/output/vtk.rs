@@ -1,13 +1,11 @@
 //! VTK XML (.vtu + .pvd) export for ParaView.
 //!
 //! [`write_vtu`] writes one mesh state as a VTK XML `UnstructuredGrid`
-//! (`.vtu`, ASCII data arrays); [`write_pvd`] writes a `.pvd` collection
-//! that lists such files with their times, for ParaView's time slider.
-//!
-//! The XML is written directly rather than through the `vtkio` crate (only a
-//! 0.7 release candidate, with compression dependencies this project does
-//! not need): the format is small, and ASCII arrays are easy to inspect and
-//! to check in tests.
+//! (`.vtu`) through the `vtkio` crate (its data model and XML writer:
+//! inline base64 binary arrays, `UInt64` headers, no compression, so
+//! values round-trip exactly); [`write_pvd`] writes a `.pvd` collection that
+//! lists such files with their times, for ParaView's time slider. The `.pvd`
+//! is written here: `vtkio` has no `Collection` file type.
 //!
 //! Conventions:
 //! * Points are the **reference** node positions (m), padded with `z = 0`
@@ -17,16 +15,21 @@
 //!   1) shows the deformed shape.
 //! * Cells are `VTK_TRIANGLE` (5) in 2D and `VTK_TETRA` (10) in 3D, with the
 //!   mesh's node order; the element's region id is always written as the
-//!   cell data `region`.
+//!   `Int64` cell data `region`.
 //! * 2-component vectors are padded to 3 components (z = 0) so that ParaView
 //!   treats them as vectors.
-//! * Files are written whole or not at all (temp file in the same folder,
-//!   then rename).
+//! * Everything is checked (lengths, finite values, distinct names) before
+//!   anything is written, and files are written whole or not at all (temp
+//!   file in the same folder, then rename).
 
 use crate::mesh::Mesh;
 use nalgebra::{SVector, Vector2, Vector3};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
+use vtkio::model::{
+    Attribute, Attributes, ByteOrder, CellType, Cells, DataSet, UnstructuredGridPiece,
+    VertexNumbers, Version, Vtk,
+};
 
 /// VTK cell type of a linear triangle.
 pub const VTK_TRIANGLE: u8 = 5;
@@ -120,6 +123,8 @@ pub enum VtkError {
     },
     #[error("{}: {message}", path.display())]
     Invalid { path: PathBuf, message: String },
+    #[error("{}: the VTK XML encoder failed: {message}", path.display())]
+    Encode { path: PathBuf, message: String },
 }
 
 /// Writes `mesh` as a VTK XML UnstructuredGrid (`.vtu`, ASCII).
@@ -144,8 +149,8 @@ pub fn write_vtu<const D: usize>(
         message,
     };
     let cell_type = match D {
-        2 => VTK_TRIANGLE,
-        3 => VTK_TETRA,
+        2 => CellType::Triangle,
+        3 => CellType::Tetra,
         _ => {
             return Err(invalid(format!(
                 "{D}D meshes cannot be written (2D or 3D only)"
@@ -219,54 +224,49 @@ pub fn write_vtu<const D: usize>(
         cell_arrays.push((name.to_string(), field.components(), values));
     }
 
-    let mut s = String::with_capacity(64 * (n_points + n_cells) + 1024);
-    s.push_str("<?xml version=\"1.0\"?>\n");
-    s.push_str(
-        "<VTKFile type=\"UnstructuredGrid\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">\n",
+    let array = |name: &str, n_components: usize, values: Vec<f64>| {
+        if n_components == 3 {
+            Attribute::vectors(name).with_data(values)
+        } else {
+            Attribute::generic(name, n_components as u32).with_data(values)
+        }
+    };
+    let mut point = Vec::with_capacity(point_arrays.len());
+    for (name, nc, values) in point_arrays {
+        point.push(array(&name, nc, values));
+    }
+    let mut cell = Vec::with_capacity(cell_arrays.len() + 1);
+    cell.push(
+        Attribute::scalars("region", 1)
+            .with_data(mesh.regions.iter().map(|&r| r as i64).collect::<Vec<i64>>()),
     );
-    s.push_str("  <UnstructuredGrid>\n");
-    let _ = writeln!(
-        s,
-        "    <Piece NumberOfPoints=\"{n_points}\" NumberOfCells=\"{n_cells}\">"
-    );
-
-    s.push_str("      <PointData");
-    if positions.is_some() {
-        s.push_str(" Vectors=\"displacement\"");
+    for (name, nc, values) in cell_arrays {
+        cell.push(array(&name, nc, values));
     }
-    s.push_str(">\n");
-    for (name, nc, values) in &point_arrays {
-        float_array(&mut s, Some(name), *nc, values);
-    }
-    s.push_str("      </PointData>\n");
-
-    s.push_str("      <CellData Scalars=\"region\">\n");
-    s.push_str("        <DataArray type=\"Int64\" Name=\"region\" format=\"ascii\">\n");
-    int_lines(&mut s, mesh.regions.iter().map(|&r| r as u64), 1);
-    s.push_str("        </DataArray>\n");
-    for (name, nc, values) in &cell_arrays {
-        float_array(&mut s, Some(name), *nc, values);
-    }
-    s.push_str("      </CellData>\n");
-
-    s.push_str("      <Points>\n");
-    float_array(&mut s, None, 3, &points);
-    s.push_str("      </Points>\n");
-
-    s.push_str("      <Cells>\n");
-    s.push_str("        <DataArray type=\"Int64\" Name=\"connectivity\" format=\"ascii\">\n");
-    int_lines(&mut s, mesh.elements.iter().map(|&n| n as u64), k);
-    s.push_str("        </DataArray>\n");
-    s.push_str("        <DataArray type=\"Int64\" Name=\"offsets\" format=\"ascii\">\n");
-    int_lines(&mut s, (1..=n_cells).map(|c| (c * k) as u64), 10);
-    s.push_str("        </DataArray>\n");
-    s.push_str("        <DataArray type=\"UInt8\" Name=\"types\" format=\"ascii\">\n");
-    int_lines(&mut s, (0..n_cells).map(|_| cell_type as u64), 20);
-    s.push_str("        </DataArray>\n");
-    s.push_str("      </Cells>\n");
-    s.push_str("    </Piece>\n  </UnstructuredGrid>\n</VTKFile>\n");
-
-    write_atomic(path, s.as_bytes())
+    let vtk = Vtk {
+        version: Version::new_xml(1, 0),
+        title: String::new(),
+        byte_order: ByteOrder::LittleEndian,
+        file_path: None,
+        data: DataSet::inline(UnstructuredGridPiece {
+            points: points.into(),
+            cells: Cells {
+                cell_verts: VertexNumbers::XML {
+                    connectivity: mesh.elements.iter().map(|&n| n as u64).collect(),
+                    offsets: (1..=n_cells).map(|c| (c * k) as u64).collect(),
+                },
+                types: vec![cell_type; n_cells],
+            },
+            data: Attributes { point, cell },
+        }),
+    };
+    let mut bytes = Vec::with_capacity(32 * (n_points + n_cells) + 1024);
+    vtk.write_xml(&mut bytes).map_err(|e| VtkError::Encode {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    })?;
+    bytes.push(b'\n');
+    write_atomic(path, &bytes)
 }
 
 /// Writes a ParaView collection (`.pvd`) of `(time in s, file)` entries, in
@@ -362,44 +362,6 @@ fn check_finite(path: &Path, what: &str, values: &[f64]) -> Result<(), VtkError>
 /// ASCII reader parses; plain `{}` would print `1e-300` with 300 digits.
 fn fmt_f64(v: f64) -> String {
     format!("{v:e}")
-}
-
-fn float_array(s: &mut String, name: Option<&str>, n_components: usize, values: &[f64]) {
-    s.push_str("        <DataArray type=\"Float64\"");
-    if let Some(name) = name {
-        let _ = write!(s, " Name=\"{}\"", escape(name));
-    }
-    let _ = writeln!(
-        s,
-        " NumberOfComponents=\"{n_components}\" format=\"ascii\">"
-    );
-    for chunk in values.chunks(n_components.max(1)) {
-        s.push_str("         ");
-        for v in chunk {
-            s.push(' ');
-            s.push_str(&fmt_f64(*v));
-        }
-        s.push('\n');
-    }
-    s.push_str("        </DataArray>\n");
-}
-
-fn int_lines(s: &mut String, values: impl Iterator<Item = u64>, per_line: usize) {
-    let mut count = 0;
-    for v in values {
-        if count == 0 {
-            s.push_str("         ");
-        }
-        let _ = write!(s, " {v}");
-        count += 1;
-        if count == per_line {
-            s.push('\n');
-            count = 0;
-        }
-    }
-    if count != 0 {
-        s.push('\n');
-    }
 }
 
 fn escape(text: &str) -> String {

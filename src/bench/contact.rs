@@ -1,0 +1,23 @@
+//! The shipped contact scenes: Fig. 4.5 semicircle and the Fig. 4.9
+//! remeshing step.
+
+use anyhow::Result;
+use rheograsp::scene::contact_benchmark;
+use std::path::Path;
+
+/// Times the scenes of `scene_dir` (the shipped config/scenes/).
+pub fn run(scene_dir: &Path) -> Result<()> {
+    let b = contact_benchmark(scene_dir)?;
+    println!("contact scenes ({}):", scene_dir.display());
+    println!(
+        "  Fig. 4.5 semicircle, {} nodes: {:.2} s simulated in {:.3} s wall = {:.0}x real time",
+        b.fig45_nodes, b.fig45_simulated, b.fig45_wall, b.fig45_realtime_factor
+    );
+    println!(
+        "  Fig. 4.9 remeshing step: {:.3} ms ({} -> {} nodes)",
+        b.remesh_wall * 1e3,
+        b.remesh_nodes_before,
+        b.remesh_nodes_after
+    );
+    Ok(())
+}

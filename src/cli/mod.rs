@@ -1,0 +1,80 @@
+//! The `rheograsp` command line, shaped like ripgrep's: clap parses the raw
+//! arguments into one `*Args` struct per subcommand, each resolves itself
+//! into the library's own option types (checking what clap cannot), and
+//! only then runs by calling public library functions. One file per
+//! subcommand; every choice is a clap [`ValueEnum`](clap::ValueEnum).
+
+mod bench;
+mod estimate;
+mod materials;
+mod progress;
+mod scene;
+mod study;
+mod synth;
+mod trial;
+
+use anyhow::Result;
+use clap::{Parser, Subcommand};
+use std::path::{Path, PathBuf};
+
+/// Raw command-line arguments.
+#[derive(Parser, Debug)]
+#[command(
+    name = "rheograsp",
+    version,
+    about = "Rheological food objects as FE models (Wang 2010)"
+)]
+pub struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Run a push-hold-release trial described by a TOML file.
+    Trial(trial::TrialArgs),
+    /// List the material presets.
+    Materials,
+    /// Fit material parameters to a compression experiment (thesis 5.2).
+    Estimate(estimate::EstimateArgs),
+    /// Write a synthetic experiment folder from a simulated trial.
+    Synth(synth::SynthArgs),
+    /// Run a scene with instruments and/or layers (config/scenes/*.toml).
+    Scene(scene::SceneArgs),
+    /// Run a strain-measure study (push-and-roll, displacement or force sweep; config/trials3d/).
+    Study(study::StudyArgs),
+    /// Print speed figures of the reference trials.
+    Bench(bench::BenchArgs),
+}
+
+/// Runs the parsed command.
+pub fn run(cli: Cli) -> Result<()> {
+    match cli.command {
+        Command::Trial(a) => trial::run(a.resolve()?),
+        Command::Materials => materials::run(),
+        Command::Estimate(a) => estimate::run(a.resolve()?),
+        Command::Synth(a) => synth::run(a.resolve()?),
+        Command::Scene(a) => scene::run(a),
+        Command::Study(a) => study::run(a),
+        Command::Bench(a) => bench::run(a.resolve()?),
+    }
+}
+
+/// `rel` relative to the working folder when it exists there (running from
+/// a checkout), else relative to the source tree this binary was built from.
+pub(crate) fn shipped_path(rel: &str) -> PathBuf {
+    let local = PathBuf::from(rel);
+    if local.exists() {
+        local
+    } else {
+        Path::new(env!("CARGO_MANIFEST_DIR")).join(rel)
+    }
+}
+
+/// Prints `wrote:` and one indented line per written file.
+pub(crate) fn print_written(written: &[PathBuf]) {
+    println!("wrote:");
+    for p in written {
+        println!("  {}", p.display());
+    }
+}
