@@ -391,7 +391,10 @@ fn mshio_read(path: &Path) -> (HashMap<u64, [f64; 3]>, Vec<([u64; 4], Option<i32
         in_block.sort_unstable();
         for (i, t) in in_block {
             let n = &b.nodes[i];
-            assert!(tags.insert(t, [n.x, n.y, n.z]).is_none(), "node tag {t} twice");
+            assert!(
+                tags.insert(t, [n.x, n.y, n.z]).is_none(),
+                "node tag {t} twice"
+            );
         }
         next += b.nodes.len() as u64;
     }
@@ -404,7 +407,12 @@ fn mshio_read(path: &Path) -> (HashMap<u64, [f64; 3]>, Vec<([u64; 4], Option<i32
         .map(|v| (v.tag, v.physical_tags.first().copied()))
         .collect();
     let mut tets = Vec::new();
-    for b in &msh.data.elements.expect("mshio: no $Elements").element_blocks {
+    for b in &msh
+        .data
+        .elements
+        .expect("mshio: no $Elements")
+        .element_blocks
+    {
         if b.element_type == mshio::ElementType::Tet4 {
             let phys = volumes.get(&b.entity_tag).copied().flatten();
             for e in &b.elements {
@@ -985,7 +993,10 @@ fn vtu_2d_pads_z() {
     let v = read_vtu(&path);
     assert_eq!(v.points.len(), 3 * mesh.n_nodes());
     assert_eq!(
-        v.connectivity.iter().map(|&n| n as usize).collect::<Vec<_>>(),
+        v.connectivity
+            .iter()
+            .map(|&n| n as usize)
+            .collect::<Vec<_>>(),
         mesh.elements
     );
     assert_eq!(

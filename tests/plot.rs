@@ -529,11 +529,17 @@ fn shapes_plot_draws_outlines_and_two_full_meshes() {
             .collect();
         distinct.sort_unstable();
         distinct.dedup();
-        assert_eq!(distinct.len(), n_boundary, "instant {k}: boundary nodes once each");
+        assert_eq!(
+            distinct.len(),
+            n_boundary,
+            "instant {k}: boundary nodes once each"
+        );
         // consecutive outline points are one cell edge apart (a walk along the boundary)
         let xs: Vec<f64> = o.iter().map(|p| p.0).collect();
         let ys: Vec<f64> = o.iter().map(|p| p.1).collect();
-        let span = |v: &[f64]| v.iter().cloned().fold(f64::MIN, f64::max) - v.iter().cloned().fold(f64::MAX, f64::min);
+        let span = |v: &[f64]| {
+            v.iter().cloned().fold(f64::MIN, f64::max) - v.iter().cloned().fold(f64::MAX, f64::min)
+        };
         let (dx, dy) = (span(&xs) / nx as f64, span(&ys) / ny as f64);
         for w in o.windows(2) {
             let (ex, ey) = ((w[1].0 - w[0].0).abs(), (w[1].1 - w[0].1).abs());
@@ -543,7 +549,10 @@ fn shapes_plot_draws_outlines_and_two_full_meshes() {
         }
         let triangles = mine.iter().filter(|t| points_of(t).len() == 4).count();
         let expected = if k == 0 || k == 6 { tris.len() } else { 0 };
-        assert_eq!(triangles, expected, "instant {k}: full mesh only first and last");
+        assert_eq!(
+            triangles, expected,
+            "instant {k}: full mesh only first and last"
+        );
         assert!(has_text(&tags, &format!("t{k}")), "legend t{k}");
     }
 }

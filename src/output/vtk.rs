@@ -27,8 +27,8 @@ use nalgebra::{SVector, Vector2, Vector3};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use vtkio::model::{
-    Attribute, Attributes, ByteOrder, CellType, Cells, DataSet, UnstructuredGridPiece,
-    VertexNumbers, Version, Vtk,
+    Attribute, Attributes, ByteOrder, CellType, Cells, DataSet, UnstructuredGridPiece, Version,
+    VertexNumbers, Vtk,
 };
 
 /// VTK cell type of a linear triangle.
