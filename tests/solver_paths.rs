@@ -5,7 +5,7 @@
 //! moved to another thread against one that stays, and the Newton fields of
 //! the step report.
 
-use rheograsp::fem::scenes::slab_3d;
+use rheograsp::scenario::study::slab_3d;
 use rheograsp::fem::{
     ConstraintSet, FeModel, ImplicitSolver, NewtonOptions, State, StepReport, StrainMeasure,
     Trajectory,
