@@ -38,6 +38,8 @@ enum Command {
     },
     /// List the material presets.
     Materials,
+    /// Load a URDF hand and print it posed at the given joint values, as JSON.
+    Hand(rheograsp::hand::cli::HandArgs),
     /// Fit material parameters to a compression experiment (thesis 5.2).
     Estimate {
         /// Experiment folder (experiment.toml, force.csv, markers.csv).
@@ -548,6 +550,7 @@ fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Trial { file, out, quiet } => cmd_trial(file, out, quiet),
         Command::Materials => cmd_materials(),
+        Command::Hand(args) => Ok(rheograsp::hand::cli::run_hand(&args)?),
         Command::Estimate {
             experiment,
             out,

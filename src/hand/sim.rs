@@ -1,0 +1,819 @@
+//! Grasp dynamics of a hand: a rapier3d-f64 multibody driven by joint
+//! servos, or ideal position control ([`SimMode`]).
+//!
+//! # The multibody
+//! Every URDF link is a rapier rigid body with the URDF mass and inertia
+//! (links without `<inertial>` get [`HandSimOptions::min_link_mass`]); the
+//! root link is kinematic and follows [`HandInputs::base_pose`] (the
+//! scripted base: lift, carry); every joint is a reduced-coordinate
+//! `MultibodyJointSet` joint (fixed, revolute about the URDF axis,
+//! continuous = revolute without limits, prismatic along the axis) with
+//! the URDF position limits; a `<mimic>` joint is coupled to its leader by
+//! rapier's `MultibodyDofCoupling` (`q = multiplier · q_leader + offset`, an
+//! exact velocity-level equality) and gets no limits of its own. The hand
+//! has no rapier colliders: contact is the FE world's business.
+//!
+//! # The servos
+//! Each actuated joint (not fixed, not mimic) has a position servo like a
+//! ros2_control PID on an effort interface: the set-point `s` moves towards
+//! the target no faster than the URDF velocity limit, and
+//!
+//! `τ = clamp(k_p (s − q) + k_d (ṡ − q̇) + k_i ∫(s − q) dt, ±τ_max)`,
+//!
+//! `k_p = m ω²`, `k_d = 2 ζ m ω`, `k_i = k_p ω / 10`, with `m` the joint's
+//! apparent inertia (rapier's `dof_inverse_inertia`, with the geared
+//! mimics added), `ω = 2π` [`HandSimOptions::servo_bandwidth`] (lowered to
+//! `0.5 / h` for long steps) and `ζ` [`HandSimOptions::servo_damping_ratio`].
+//! The integral only runs while the servo is not saturated (anti-windup).
+//! `τ_max` is the URDF effort or [`HandInputs::max_effort`]. `τ` is applied
+//! as equal and opposite forces (prismatic) or torques (revolute) on the
+//! child and parent links, so it is exactly the effort reported in
+//! [`HandState::joint_efforts`]; a mimic joint is passive (its load reaches
+//! the leader's servo through the coupling), its effort is reported as 0.
+//!
+//! # Coupling with the FE object (staggered)
+//! One coupled step of length `h`, world time `t → t + h`:
+//! 1. the FE world is stepped with the finger shapes at the link poses
+//!    `X_WL(t)` of the last [`HandState`] (it moves its instruments to
+//!    them over the step);
+//! 2. the contact wrench it finds on each link (world frame, about the link
+//!    origin) and, where it can, the contact stiffness `K_L = −∂f/∂p_L`
+//!    go into [`HandInputs::external_wrenches`] and
+//!    [`HandInputs::contact_stiffness`] of the next rapier step
+//!    `t → t + h`, whose poses go to the next FE step.
+//!
+//! The force lags the motion by one step. A finger of mass `m` on a contact
+//! of stiffness `k` then oscillates at `ω_c = sqrt(k/m)` and the lag feeds
+//! energy into it once `ω_c h` is no longer small: a 60 g finger on a
+//! 10⁶ N/m contact at h = 1 ms chatters and flies off. The remedy is the
+//! stiffness estimate: projected on each joint, `k_q = Σ_L J_Lᵀ K_L J_L`
+//! (`J_L` the velocity of link L's origin per unit joint rate), it becomes a
+//! rapier joint spring of stiffness `k_q` whose rest is the joint's value at
+//! the start of the step. rapier integrates joint springs implicitly, so
+//! the step sees `f(q_{n+1}) ≈ f_n − k_q (q_{n+1} − q_n)`: a linearly
+//! implicit coupling, stable for any `k` (tested for 10⁶ N/m at 1 ms, where
+//! the lagged force alone diverges). With `K = 0` the scheme is the plain
+//! staggered one, fine while `h sqrt(k/m) ≲ 0.3`.
+//!
+//! # Kinematic mode
+//! [`SimMode::Kinematic`]: ideal position control, no rapier. Each joint's
+//! set-point moves to its target at no more than its velocity limit and the
+//! joint is there; links are posed by forward kinematics on the base pose;
+//! velocities are finite differences over the step. Efforts are the
+//! generalized forces the joints must supply to hold the external wrenches
+//! and the links' weights, `τ_j = −Σ_{L below j} J_Lᵀ w_L` (mimic loads
+//! added to the leader times the gear ratio, mimic efforts 0), not limited.
+
+use nalgebra::{Isometry3, Matrix3, Point3, Translation3, UnitQuaternion, Vector3};
+use rapier3d_f64::prelude as rp;
+
+use super::error::HandError;
+use super::model::{HandModel, JointKind};
+
+/// A force (N) and a torque (N m) about a link's origin, world frame.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Wrench {
+    pub force: Vector3<f64>,
+    pub torque: Vector3<f64>,
+}
+
+/// Dynamics (rapier multibody) or ideal position control.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum SimMode {
+    #[default]
+    Dynamic,
+    Kinematic,
+}
+
+/// Options of a [`HandSim`] (units in the field docs).
+#[derive(Debug, Clone, PartialEq)]
+pub struct HandSimOptions {
+    /// Dynamics or ideal position control. Default `Dynamic`.
+    pub mode: SimMode,
+    /// Gravity (m/s², world frame). Default `[0, 0, −9.81]` (REP 103, z up).
+    pub gravity: Vector3<f64>,
+    /// Servo bandwidth (Hz), > 0. Default 25 Hz.
+    pub servo_bandwidth: f64,
+    /// Servo damping ratio, > 0. Default 1 (critical).
+    pub servo_damping_ratio: f64,
+    /// Mass (kg) given to links without `<inertial>` or with mass 0, > 0.
+    /// Default 1e-3 kg (with the inertia of a 1 cm sphere of that mass).
+    pub min_link_mass: f64,
+    /// Initial joint values (index = joint index); `None` = 0 clamped to
+    /// the limits. Default `None`.
+    pub initial_positions: Option<Vec<f64>>,
+    /// Initial base pose `X_WB` (the root link in the world). Default identity.
+    pub initial_base_pose: Isometry3<f64>,
+}
+
+impl Default for HandSimOptions {
+    fn default() -> Self {
+        HandSimOptions {
+            mode: SimMode::Dynamic,
+            gravity: Vector3::new(0.0, 0.0, -9.81),
+            servo_bandwidth: 25.0,
+            servo_damping_ratio: 1.0,
+            min_link_mass: 1e-3,
+            initial_positions: None,
+            initial_base_pose: Isometry3::identity(),
+        }
+    }
+}
+
+impl HandSimOptions {
+    /// Checks ranges.
+    pub fn validate(&self) -> Result<(), HandError> {
+        let bad = |what: String| Err(HandError::BadInput { what });
+        if !(self.servo_bandwidth.is_finite() && self.servo_bandwidth > 0.0) {
+            return bad(format!("servo_bandwidth = {} Hz: expected > 0", self.servo_bandwidth));
+        }
+        if !(self.servo_damping_ratio.is_finite() && self.servo_damping_ratio > 0.0) {
+            return bad(format!("servo_damping_ratio = {}: expected > 0", self.servo_damping_ratio));
+        }
+        if !(self.min_link_mass.is_finite() && self.min_link_mass > 0.0) {
+            return bad(format!("min_link_mass = {} kg: expected > 0", self.min_link_mass));
+        }
+        if !self.gravity.iter().all(|g| g.is_finite()) {
+            return bad("gravity: expected finite m/s²".into());
+        }
+        Ok(())
+    }
+}
+
+/// What drives one step. Vectors indexed by joint or link index; empty
+/// vectors mean "none given".
+#[derive(Debug, Clone, Default)]
+pub struct HandInputs {
+    /// Position targets (m or rad) per joint; `None` keeps the last target
+    /// (initially the initial position). Ignored for fixed and mimic joints.
+    pub targets: Vec<Option<f64>>,
+    /// Effort limits (N or N m) per joint; `None` = the URDF effort.
+    pub max_effort: Vec<Option<f64>>,
+    /// Base pose `X_WB` at the end of this step; `None` = stay.
+    pub base_pose: Option<Isometry3<f64>>,
+    /// Wrench the object exerts on each link (world frame, about the link
+    /// origin) during this step.
+    pub external_wrenches: Vec<Wrench>,
+    /// Contact stiffness `K_L = −∂f_L/∂p_L` (N/m, world frame) of each link,
+    /// for the implicit coupling (module docs); `None` = 0.
+    pub contact_stiffness: Vec<Option<Matrix3<f64>>>,
+}
+
+/// The hand after a step.
+#[derive(Debug, Clone)]
+pub struct HandState {
+    /// Time (s) since the start.
+    pub t: f64,
+    /// Joint values (m or rad), index = joint index (fixed joints 0).
+    pub joint_positions: Vec<f64>,
+    /// Joint rates (m/s or rad/s).
+    pub joint_velocities: Vec<f64>,
+    /// Servo efforts (N or N m); 0 for fixed and mimic joints.
+    pub joint_efforts: Vec<f64>,
+    /// Link poses `X_WL`, index = link index.
+    pub link_poses: Vec<Isometry3<f64>>,
+    /// Velocity of each link's origin (m/s, world).
+    pub link_linear_velocities: Vec<Vector3<f64>>,
+    /// Angular velocity of each link (rad/s, world).
+    pub link_angular_velocities: Vec<Vector3<f64>>,
+}
+
+/// Interpolates the base from `from` to `to` over `[start, start + duration]`
+/// (linear translation, slerp rotation, smoothstep timing so the base starts
+/// and stops at rest).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BaseMotion {
+    pub from: Isometry3<f64>,
+    pub to: Isometry3<f64>,
+    /// Start time (s).
+    pub start: f64,
+    /// Duration (s), ≥ 0.
+    pub duration: f64,
+}
+
+impl BaseMotion {
+    /// The pose at time `t`.
+    pub fn pose_at(&self, t: f64) -> Isometry3<f64> {
+        let s = if self.duration <= 0.0 {
+            if t >= self.start {
+                1.0
+            } else {
+                0.0
+            }
+        } else {
+            ((t - self.start) / self.duration).clamp(0.0, 1.0)
+        };
+        let s = s * s * (3.0 - 2.0 * s);
+        self.from.lerp_slerp(&self.to, s)
+    }
+}
+
+/// Joint servo state.
+#[derive(Debug, Clone)]
+struct Servo {
+    target: f64,
+    setpoint: f64,
+    setpoint_rate: f64,
+    integral: f64,
+    inertia: f64,
+}
+
+fn to_pose(x: &Isometry3<f64>) -> rp::Pose {
+    let t = x.translation.vector;
+    let q = x.rotation.coords;
+    rp::Pose::from_parts(
+        rp::Vector::new(t.x, t.y, t.z),
+        rp::Rotation::from_xyzw(q[0], q[1], q[2], q[3]).normalize(),
+    )
+}
+
+fn from_pose(p: &rp::Pose) -> Isometry3<f64> {
+    let r = p.rotation;
+    Isometry3::from_parts(
+        Translation3::new(p.translation.x, p.translation.y, p.translation.z),
+        UnitQuaternion::new_normalize(nalgebra::Quaternion::new(r.w, r.x, r.y, r.z)),
+    )
+}
+
+fn v3(v: rp::Vector) -> Vector3<f64> {
+    Vector3::new(v.x, v.y, v.z)
+}
+
+fn rv(v: &Vector3<f64>) -> rp::Vector {
+    rp::Vector::new(v.x, v.y, v.z)
+}
+
+/// Rotation taking the x axis to `axis` (the rapier joint frame's x is the
+/// URDF axis).
+fn x_to(axis: &Vector3<f64>) -> UnitQuaternion<f64> {
+    UnitQuaternion::rotation_between(&Vector3::x(), axis).unwrap_or_else(|| {
+        // axis = −x
+        UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::PI)
+    })
+}
+
+/// The rapier side of a dynamic hand.
+struct Rapier {
+    world: rp::PhysicsWorld,
+    bodies: Vec<rp::RigidBodyHandle>,
+    /// Multibody joint handle per joint.
+    joints: Vec<Option<rp::MultibodyJointHandle>>,
+}
+
+/// A simulated hand (see the module docs).
+pub struct HandSim {
+    model: HandModel,
+    options: HandSimOptions,
+    t: f64,
+    servos: Vec<Option<Servo>>,
+    base_pose: Isometry3<f64>,
+    rapier: Option<Rapier>,
+    /// Kinematic mode: the joint values and the last state.
+    q: Vec<f64>,
+    state: HandState,
+}
+
+impl std::fmt::Debug for HandSim {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("HandSim")
+            .field("hand", &self.model.name)
+            .field("mode", &self.options.mode)
+            .field("t", &self.t)
+            .finish()
+    }
+}
+
+impl HandSim {
+    /// Builds the simulation of `model`.
+    pub fn new(model: HandModel, options: HandSimOptions) -> Result<Self, HandError> {
+        options.validate()?;
+        let nj = model.joints.len();
+        let mut q = vec![0.0; nj];
+        if let Some(init) = &options.initial_positions {
+            if init.len() != nj {
+                return Err(HandError::BadInput {
+                    what: format!(
+                        "initial_positions has {} values; hand `{}` has {nj} joints",
+                        init.len(),
+                        model.name
+                    ),
+                });
+            }
+            q.clone_from(init);
+        }
+        for (i, j) in model.joints.iter().enumerate() {
+            q[i] = if j.kind == JointKind::Fixed { 0.0 } else { j.clamp(q[i]) };
+        }
+        model.apply_mimics(&mut q);
+        let servos = model
+            .joints
+            .iter()
+            .enumerate()
+            .map(|(i, j)| {
+                (j.kind != JointKind::Fixed && j.mimic.is_none()).then_some(Servo {
+                    target: q[i],
+                    setpoint: q[i],
+                    setpoint_rate: 0.0,
+                    integral: 0.0,
+                    inertia: 0.0,
+                })
+            })
+            .collect();
+        let base_pose = options.initial_base_pose;
+        let x_rl = model.forward_kinematics(&q);
+        let link_poses: Vec<_> = x_rl.iter().map(|x| base_pose * x).collect();
+        let nl = model.links.len();
+        let state = HandState {
+            t: 0.0,
+            joint_positions: q.clone(),
+            joint_velocities: vec![0.0; nj],
+            joint_efforts: vec![0.0; nj],
+            link_poses,
+            link_linear_velocities: vec![Vector3::zeros(); nl],
+            link_angular_velocities: vec![Vector3::zeros(); nl],
+        };
+        let mut sim = HandSim {
+            model,
+            options,
+            t: 0.0,
+            servos,
+            base_pose,
+            rapier: None,
+            q,
+            state,
+        };
+        if sim.options.mode == SimMode::Dynamic {
+            sim.build_rapier();
+        }
+        Ok(sim)
+    }
+
+    /// The hand model.
+    pub fn model(&self) -> &HandModel {
+        &self.model
+    }
+
+    /// The state after the last step (or the initial state).
+    pub fn state(&self) -> &HandState {
+        &self.state
+    }
+
+    /// Inputs that hold everything (targets kept, no wrenches).
+    pub fn hold(&self) -> HandInputs {
+        HandInputs::default()
+    }
+
+    /// Inputs with a target for the named joints (others kept).
+    pub fn targets_by_name(&self, targets: &[(&str, f64)]) -> Result<HandInputs, HandError> {
+        let mut t = vec![None; self.model.joints.len()];
+        for (name, v) in targets {
+            let i = self
+                .model
+                .joint_index(name)
+                .ok_or_else(|| HandError::UnknownJoint {
+                    hand: self.model.name.clone(),
+                    joint: (*name).into(),
+                    known: self
+                        .model
+                        .actuated_joints()
+                        .map(|i| self.model.joints[i].name.clone())
+                        .collect::<Vec<_>>()
+                        .join(", "),
+                })?;
+            t[i] = Some(*v);
+        }
+        Ok(HandInputs {
+            targets: t,
+            ..Default::default()
+        })
+    }
+
+    fn build_rapier(&mut self) {
+        let model = &self.model;
+        let mut world = rp::PhysicsWorld::new();
+        world.gravity = rv(&self.options.gravity);
+        let x_rl = model.forward_kinematics(&vec![0.0; model.joints.len()]);
+        let mut bodies = Vec::with_capacity(model.links.len());
+        for (li, link) in model.links.iter().enumerate() {
+            let x_wl = self.base_pose * x_rl[li];
+            let builder = if li == model.root {
+                rp::RigidBodyBuilder::kinematic_position_based()
+            } else {
+                rp::RigidBodyBuilder::dynamic()
+            };
+            let (mass, com, inertia) = match &link.inertial {
+                Some(i) if i.mass > 0.0 => {
+                    let r = i.x_li.rotation.to_rotation_matrix();
+                    let inertia_l = r.matrix() * i.inertia * r.matrix().transpose();
+                    (i.mass, i.x_li.translation.vector, inertia_l)
+                }
+                _ => {
+                    let m = self.options.min_link_mass;
+                    (m, Vector3::zeros(), Matrix3::identity() * (0.4 * m * 1e-4))
+                }
+            };
+            let mi = rp::Matrix::from_cols(
+                rv(&inertia.column(0).into_owned()),
+                rv(&inertia.column(1).into_owned()),
+                rv(&inertia.column(2).into_owned()),
+            );
+            let mprops = rp::MassProperties::with_inertia_matrix(rv(&com), mass, mi);
+            let body = builder
+                .pose(to_pose(&x_wl))
+                .additional_mass_properties(mprops)
+                .can_sleep(false)
+                .build();
+            bodies.push(world.insert_body(body));
+        }
+        let mut joints = vec![None; model.joints.len()];
+        for &ji in &model.topological_order {
+            let j = &model.joints[ji];
+            let r_axis = x_to(&j.axis);
+            let frame1 = j.x_pj * Isometry3::from_parts(Translation3::identity(), r_axis);
+            let frame2 = Isometry3::from_parts(Translation3::identity(), r_axis);
+            let locked = match j.kind {
+                JointKind::Fixed => rp::JointAxesMask::LOCKED_FIXED_AXES,
+                JointKind::Revolute | JointKind::Continuous => {
+                    rp::JointAxesMask::LOCKED_REVOLUTE_AXES
+                }
+                JointKind::Prismatic => rp::JointAxesMask::LOCKED_PRISMATIC_AXES,
+            };
+            let mut b = rp::GenericJointBuilder::new(locked)
+                .local_frame1(to_pose(&frame1))
+                .local_frame2(to_pose(&frame2));
+            if let (Some(l), None) = (j.limits, j.mimic) {
+                if l.lower.is_finite() && l.upper.is_finite() && j.kind != JointKind::Continuous {
+                    let axis = if j.kind == JointKind::Prismatic {
+                        rp::JointAxis::LinX
+                    } else {
+                        rp::JointAxis::AngX
+                    };
+                    b = b.limits(axis, [l.lower, l.upper]);
+                }
+            }
+            joints[ji] = world.insert_multibody_joint(bodies[j.parent], bodies[j.child], b.build());
+        }
+        let mut rapier = Rapier {
+            world,
+            bodies,
+            joints,
+        };
+        // Initial joint values, mimic couplings, servo inertias.
+        let dof_axis = |k: JointKind| if k == JointKind::Prismatic { 0 } else { 3 };
+        if let Some(root_handle) = rapier.joints.iter().flatten().next().copied() {
+            let w = &mut rapier.world;
+            let link_of = |h: rp::MultibodyJointHandle, set: &rp::MultibodyJointSet| {
+                set.get(h).map(|(_, id)| id)
+            };
+            let mb_index = w
+                .multibody_joints
+                .rigid_body_link(rapier.bodies[model.joints[0].child])
+                .map(|l| l.multibody);
+            let _ = root_handle;
+            if let Some(mbi) = mb_index {
+                let ids: Vec<Option<usize>> = rapier
+                    .joints
+                    .iter()
+                    .map(|h| h.and_then(|h| link_of(h, &w.multibody_joints)))
+                    .collect();
+                let mb = w.multibody_joints.get_multibody_mut(mbi).expect("multibody exists");
+                for (ji, j) in model.joints.iter().enumerate() {
+                    if j.kind == JointKind::Fixed || self.q[ji] == 0.0 {
+                        continue;
+                    }
+                    if let Some(id) = ids[ji] {
+                        if let Some(link) = mb.link_mut(id) {
+                            link.joint.apply_displacement(&[self.q[ji]]);
+                        }
+                    }
+                }
+                for (ji, j) in model.joints.iter().enumerate() {
+                    if let (Some(m), Some(id2), Some(id1)) =
+                        (j.mimic, ids[ji], ids.get(j.mimic.map_or(0, |m| m.leader)).copied().flatten())
+                    {
+                        mb.add_dof_coupling(rp::MultibodyDofCoupling {
+                            link1: id1,
+                            dof1: 0,
+                            axis1: dof_axis(model.joints[m.leader].kind),
+                            link2: id2,
+                            dof2: 0,
+                            axis2: dof_axis(j.kind),
+                            coeff: m.multiplier,
+                            offset: m.offset,
+                        });
+                    }
+                }
+                mb.forward_kinematics(&w.bodies, true);
+                mb.update_rigid_bodies(&mut w.bodies, false);
+                let inv = mb.dof_inverse_inertia(&w.bodies);
+                for (ji, _) in model.joints.iter().enumerate() {
+                    let Some(id) = ids[ji] else { continue };
+                    let Some(link) = mb.link(id) else { continue };
+                    if link.joint().ndofs() == 0 {
+                        continue;
+                    }
+                    let k = link.assembly_id();
+                    let m = if k < inv.len() && inv[k] > 0.0 { 1.0 / inv[k] } else { 0.0 };
+                    let (root, gain) = model.mimic_root(ji);
+                    if let Some(s) = self.servos[root].as_mut() {
+                        s.inertia += gain * gain * m;
+                    }
+                }
+            }
+        }
+        self.rapier = Some(rapier);
+    }
+
+    /// Advances the hand by `h` seconds (see the module docs for the
+    /// staggering with the FE object) and returns the new state.
+    pub fn step(&mut self, h: f64, inputs: &HandInputs) -> Result<&HandState, HandError> {
+        if !(h.is_finite() && h > 0.0) {
+            return Err(HandError::BadInput {
+                what: format!("step h = {h} s: expected > 0"),
+            });
+        }
+        let nj = self.model.joints.len();
+        let nl = self.model.links.len();
+        for (what, len, n) in [
+            ("targets", inputs.targets.len(), nj),
+            ("max_effort", inputs.max_effort.len(), nj),
+            ("external_wrenches", inputs.external_wrenches.len(), nl),
+            ("contact_stiffness", inputs.contact_stiffness.len(), nl),
+        ] {
+            if len != 0 && len != n {
+                return Err(HandError::BadInput {
+                    what: format!("HandInputs::{what} has {len} entries; expected 0 or {n}"),
+                });
+            }
+        }
+        // Targets and set-points (velocity limited).
+        for ji in 0..nj {
+            let Some(s) = self.servos[ji].as_mut() else { continue };
+            let j = &self.model.joints[ji];
+            if let Some(Some(t)) = inputs.targets.get(ji) {
+                if !t.is_finite() {
+                    return Err(HandError::BadInput {
+                        what: format!("target of joint `{}` is not finite", j.name),
+                    });
+                }
+                s.target = j.clamp(*t);
+            }
+            let vmax = j
+                .limits
+                .map(|l| l.velocity)
+                .filter(|v| *v > 0.0)
+                .unwrap_or(f64::INFINITY);
+            let step = (s.target - s.setpoint).clamp(-vmax * h, vmax * h);
+            s.setpoint += step;
+            s.setpoint_rate = step / h;
+        }
+        if let Some(b) = inputs.base_pose {
+            self.base_pose = b;
+        }
+        match self.options.mode {
+            SimMode::Kinematic => self.step_kinematic(h, inputs),
+            SimMode::Dynamic => self.step_dynamic(h, inputs),
+        }
+        self.t += h;
+        self.state.t = self.t;
+        Ok(&self.state)
+    }
+
+    fn effort_limit(&self, ji: usize, inputs: &HandInputs) -> f64 {
+        inputs
+            .max_effort
+            .get(ji)
+            .copied()
+            .flatten()
+            .or(self.model.joints[ji].limits.map(|l| l.effort))
+            .unwrap_or(f64::INFINITY)
+            .max(0.0)
+    }
+
+    /// Generalized force on joint `ji` of wrenches `w` (about link origins)
+    /// on the links below it, at link poses `x_wl`: `Σ J_Lᵀ w_L`.
+    fn generalized_force(&self, ji: usize, x_wl: &[Isometry3<f64>], w: &[Wrench]) -> f64 {
+        let j = &self.model.joints[ji];
+        let x_wj = x_wl[j.parent] * j.x_pj;
+        let a = x_wj.rotation * j.axis.into_inner();
+        let p_j = x_wj.translation.vector;
+        self.model
+            .subtree_links(ji)
+            .into_iter()
+            .map(|l| match j.kind {
+                JointKind::Prismatic => a.dot(&w[l].force),
+                JointKind::Revolute | JointKind::Continuous => {
+                    let r = x_wl[l].translation.vector - p_j;
+                    a.dot(&(w[l].torque + r.cross(&w[l].force)))
+                }
+                JointKind::Fixed => 0.0,
+            })
+            .sum()
+    }
+
+    fn step_kinematic(&mut self, h: f64, inputs: &HandInputs) {
+        let nj = self.model.joints.len();
+        let prev_q = self.q.clone();
+        let prev_poses = self.state.link_poses.clone();
+        for ji in 0..nj {
+            if let Some(s) = &self.servos[ji] {
+                self.q[ji] = s.setpoint;
+            }
+        }
+        self.model.apply_mimics(&mut self.q);
+        let x_rl = self.model.forward_kinematics(&self.q);
+        let poses: Vec<Isometry3<f64>> = x_rl.iter().map(|x| self.base_pose * x).collect();
+        // Loads: external wrenches plus weights.
+        let mut w: Vec<Wrench> = if inputs.external_wrenches.is_empty() {
+            vec![Wrench::default(); self.model.links.len()]
+        } else {
+            inputs.external_wrenches.clone()
+        };
+        for (li, link) in self.model.links.iter().enumerate() {
+            if let Some(i) = &link.inertial {
+                let f = self.options.gravity * i.mass;
+                let r = poses[li].rotation * i.x_li.translation.vector;
+                w[li].force += f;
+                w[li].torque += r.cross(&f);
+            }
+        }
+        let mut efforts = vec![0.0; nj];
+        for ji in 0..nj {
+            if self.model.joints[ji].kind == JointKind::Fixed {
+                continue;
+            }
+            let (root, gain) = self.model.mimic_root(ji);
+            efforts[root] -= gain * self.generalized_force(ji, &poses, &w);
+        }
+        for ji in 0..nj {
+            self.state.joint_velocities[ji] = (self.q[ji] - prev_q[ji]) / h;
+        }
+        for li in 0..poses.len() {
+            let dp = poses[li].translation.vector - prev_poses[li].translation.vector;
+            let dr = poses[li].rotation * prev_poses[li].rotation.inverse();
+            self.state.link_linear_velocities[li] = dp / h;
+            self.state.link_angular_velocities[li] = dr.scaled_axis() / h;
+        }
+        self.state.joint_positions.clone_from(&self.q);
+        self.state.joint_efforts = efforts;
+        self.state.link_poses = poses;
+    }
+
+    fn step_dynamic(&mut self, h: f64, inputs: &HandInputs) {
+        let omega_opt = 2.0 * std::f64::consts::PI * self.options.servo_bandwidth;
+        let omega = omega_opt.min(0.5 / h);
+        let zeta = self.options.servo_damping_ratio;
+        let nj = self.model.joints.len();
+        let limits: Vec<f64> = (0..nj).map(|ji| self.effort_limit(ji, inputs)).collect();
+        let x_wl = self.state.link_poses.clone();
+        // Implicit contact stiffness projected on each joint (diagonal).
+        let mut k_q = vec![0.0; nj];
+        if !inputs.contact_stiffness.is_empty() {
+            for (ji, kq) in k_q.iter_mut().enumerate() {
+                let j = &self.model.joints[ji];
+                if j.kind == JointKind::Fixed {
+                    continue;
+                }
+                let x_wj = x_wl[j.parent] * j.x_pj;
+                let a = x_wj.rotation * j.axis.into_inner();
+                for l in self.model.subtree_links(ji) {
+                    let Some(k) = inputs.contact_stiffness[l] else { continue };
+                    let jl = match j.kind {
+                        JointKind::Prismatic => a,
+                        _ => a.cross(&(x_wl[l].translation.vector - x_wj.translation.vector)),
+                    };
+                    *kq += (jl.transpose() * k * jl)[0].max(0.0);
+                }
+            }
+        }
+        let q_now = self.state.joint_positions.clone();
+        let qd_now = self.state.joint_velocities.clone();
+        let mut efforts = vec![0.0; nj];
+        let rapier = self.rapier.as_mut().expect("dynamic mode has rapier");
+        let w = &mut rapier.world;
+        w.integration_parameters.dt = h;
+        w.gravity = rv(&self.options.gravity);
+        for &b in &rapier.bodies {
+            if let Some(rb) = w.bodies.get_mut(b) {
+                rb.reset_forces(false);
+                rb.reset_torques(false);
+            }
+        }
+        // Servo efforts.
+        for ji in 0..nj {
+            let Some(s) = self.servos[ji].as_mut() else { continue };
+            let m = s.inertia.max(1e-9);
+            let kp = m * omega * omega;
+            let kd = 2.0 * zeta * m * omega;
+            let ki = kp * omega / 10.0;
+            let e = s.setpoint - q_now[ji];
+            let raw = kp * e + kd * (s.setpoint_rate - qd_now[ji]) + ki * s.integral;
+            let lim = limits[ji];
+            let tau = raw.clamp(-lim, lim);
+            if raw.abs() < lim {
+                s.integral += e * h;
+            }
+            efforts[ji] = tau;
+        }
+        let model = &self.model;
+        for ji in 0..nj {
+            let tau = efforts[ji];
+            if tau == 0.0 {
+                continue;
+            }
+            let j = &model.joints[ji];
+            let x_wj = x_wl[j.parent] * j.x_pj;
+            let a = rv(&(x_wj.rotation * j.axis.into_inner()));
+            let p = rv(&x_wj.translation.vector);
+            let (bc, bp) = (rapier.bodies[j.child], rapier.bodies[j.parent]);
+            match j.kind {
+                JointKind::Prismatic => {
+                    if let Some(rb) = w.bodies.get_mut(bc) {
+                        rb.add_force_at_point(a * tau, p, true);
+                    }
+                    if let Some(rb) = w.bodies.get_mut(bp) {
+                        rb.add_force_at_point(-a * tau, p, true);
+                    }
+                }
+                _ => {
+                    if let Some(rb) = w.bodies.get_mut(bc) {
+                        rb.add_torque(a * tau, true);
+                    }
+                    if let Some(rb) = w.bodies.get_mut(bp) {
+                        rb.add_torque(-a * tau, true);
+                    }
+                }
+            }
+        }
+        // External wrenches (about link origins).
+        for (li, wr) in inputs.external_wrenches.iter().enumerate() {
+            if li == model.root {
+                continue; // the base is kinematic: its wrench goes nowhere
+            }
+            if let Some(rb) = w.bodies.get_mut(rapier.bodies[li]) {
+                let p = rv(&x_wl[li].translation.vector);
+                rb.add_force_at_point(rv(&wr.force), p, true);
+                rb.add_torque(rv(&wr.torque), true);
+            }
+        }
+        // Base.
+        if let Some(rb) = w.bodies.get_mut(rapier.bodies[model.root]) {
+            rb.set_next_kinematic_position(to_pose(&self.base_pose));
+        }
+        // Joint springs for the implicit contact stiffness.
+        for ji in 0..nj {
+            let Some(hd) = rapier.joints[ji] else { continue };
+            let j = &model.joints[ji];
+            if j.kind == JointKind::Fixed {
+                continue;
+            }
+            let axis = if j.kind == JointKind::Prismatic { 0 } else { 3 };
+            if let Some((mb, id)) = w.multibody_joints.get_mut(hd) {
+                if let Some(link) = mb.link_mut(id) {
+                    link.joint.set_spring(axis, k_q[ji], q_now[ji]);
+                }
+            }
+        }
+        w.step();
+        // Read back.
+        let mut q = vec![0.0; nj];
+        let mut qd = vec![0.0; nj];
+        for ji in 0..nj {
+            let Some(hd) = rapier.joints[ji] else { continue };
+            let j = &model.joints[ji];
+            if j.kind == JointKind::Fixed {
+                continue;
+            }
+            if let Some((mb, id)) = w.multibody_joints.get(hd) {
+                if let Some(link) = mb.link(id) {
+                    let axis = if j.kind == JointKind::Prismatic { 0 } else { 3 };
+                    q[ji] = link.joint().coords()[axis];
+                    qd[ji] = mb.joint_velocity(link).get(0).copied().unwrap_or(0.0);
+                }
+            }
+        }
+        let nl = model.links.len();
+        let mut poses = Vec::with_capacity(nl);
+        let mut lin = Vec::with_capacity(nl);
+        let mut ang = Vec::with_capacity(nl);
+        for li in 0..nl {
+            let rb = &w.bodies[rapier.bodies[li]];
+            let x = from_pose(rb.position());
+            lin.push(v3(rb.velocity_at_point(rv(&x.translation.vector))));
+            ang.push(v3(rb.angvel()));
+            poses.push(x);
+        }
+        self.q.clone_from(&q);
+        self.state.joint_positions = q;
+        self.state.joint_velocities = qd;
+        self.state.joint_efforts = efforts;
+        self.state.link_poses = poses;
+        self.state.link_linear_velocities = lin;
+        self.state.link_angular_velocities = ang;
+    }
+}
+
+/// World point of a link-frame point.
+pub fn link_point(x_wl: &Isometry3<f64>, p_l: &Point3<f64>) -> Point3<f64> {
+    x_wl * p_l
+}

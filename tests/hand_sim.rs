@@ -1,0 +1,348 @@
+//! Grasp dynamics of URDF hands on a rapier multibody (and the kinematic
+//! mode): poses agree with forward kinematics, closing on nothing reaches
+//! the target within the velocity limit, a finger stalls where the load
+//! equals its effort limit (constant loads and contact springs coupled in
+//! the staggered scheme, with and without the implicit stiffness estimate),
+//! the mimic finger shares the drive, and the base carries every link.
+
+use std::path::Path;
+
+use nalgebra::{Isometry3, Matrix3, Translation3, UnitQuaternion, Vector3};
+use rheograsp::hand::sim::BaseMotion;
+use rheograsp::hand::{
+    load_urdf_file, load_urdf_str, HandInputs, HandModel, HandSim, HandSimOptions, LoadOptions,
+    SimMode, Wrench,
+};
+
+const H: f64 = 1e-3;
+
+fn shipped(name: &str) -> HandModel {
+    load_urdf_file(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("urdf").join(name),
+        &LoadOptions::default(),
+    )
+    .unwrap()
+}
+
+/// One prismatic finger (50 g) closing along −y (q decreasing), 20 N.
+const ONE_FINGER: &str = r#"<robot name="one">
+  <link name="base"><inertial><mass value="0.5"/><inertia ixx="1e-3" ixy="0" ixz="0" iyy="1e-3" iyz="0" izz="1e-3"/></inertial></link>
+  <link name="finger"><inertial><origin xyz="0 0.005 0.02"/><mass value="0.05"/><inertia ixx="1e-5" ixy="0" ixz="0" iyy="1e-5" iyz="0" izz="2e-6"/></inertial>
+    <collision><origin xyz="0 0.005 0.02"/><geometry><box size="0.02 0.01 0.04"/></geometry></collision></link>
+  <joint name="slide" type="prismatic"><parent link="base"/><child link="finger"/>
+    <origin xyz="0 0 0.05"/><axis xyz="0 1 0"/>
+    <limit lower="0" upper="0.05" effort="20" velocity="0.1"/></joint>
+</robot>"#;
+
+fn one_finger() -> HandModel {
+    load_urdf_str(ONE_FINGER, Path::new("one.urdf"), Path::new("."), &LoadOptions::default()).unwrap()
+}
+
+fn sim(model: HandModel, q0: Option<Vec<f64>>, mode: SimMode) -> HandSim {
+    HandSim::new(
+        model,
+        HandSimOptions {
+            mode,
+            initial_positions: q0,
+            ..Default::default()
+        },
+    )
+    .unwrap()
+}
+
+fn pose_err(a: &Isometry3<f64>, b: &Isometry3<f64>) -> (f64, f64) {
+    (
+        (a.translation.vector - b.translation.vector).norm(),
+        a.rotation.angle_to(&b.rotation),
+    )
+}
+
+/// A tilted revolute joint under a rotated origin, a continuous joint and a
+/// mimic with gain and offset: rapier's joint frames and signs must give
+/// the same link poses as the URDF forward kinematics.
+const TWISTED: &str = r#"<robot name="twisted">
+  <link name="base"/>
+  <link name="l1"><inertial><origin xyz="0.01 0 0"/><mass value="0.1"/><inertia ixx="1e-5" ixy="0" ixz="0" iyy="1e-5" iyz="0" izz="1e-5"/></inertial></link>
+  <link name="l2"><inertial><mass value="0.05"/><inertia ixx="1e-6" ixy="0" ixz="0" iyy="1e-6" iyz="0" izz="1e-6"/></inertial></link>
+  <link name="l3"><inertial><origin xyz="0 0.01 0"/><mass value="0.05"/><inertia ixx="1e-6" ixy="0" ixz="0" iyy="1e-6" iyz="0" izz="1e-6"/></inertial></link>
+  <link name="l4"/>
+  <joint name="a" type="revolute"><parent link="base"/><child link="l1"/>
+    <origin xyz="0.02 -0.01 0.03" rpy="0.3 -0.2 0.5"/><axis xyz="0 0.6 0.8"/>
+    <limit lower="-1" upper="1" effort="5" velocity="2"/></joint>
+  <joint name="b" type="continuous"><parent link="l1"/><child link="l2"/>
+    <origin xyz="0.04 0 0" rpy="0 0.4 0"/><axis xyz="1 0 0"/></joint>
+  <joint name="c" type="prismatic"><parent link="l2"/><child link="l3"/>
+    <origin xyz="0 0 0.02" rpy="0.1 0 0"/><axis xyz="0 0 -1"/>
+    <limit lower="-0.02" upper="0.02" effort="5" velocity="0.5"/>
+    <mimic joint="a" multiplier="0.01" offset="0.003"/></joint>
+  <joint name="d" type="fixed"><parent link="l3"/><child link="l4"/><origin xyz="0 0 0.01" rpy="0 0 1"/></joint>
+</robot>"#;
+
+#[test]
+fn rapier_poses_match_forward_kinematics() {
+    let m = load_urdf_str(TWISTED, Path::new("t.urdf"), Path::new("."), &LoadOptions::default()).unwrap();
+    let (q0, _) = m.joint_positions(&[("a".into(), 0.6), ("b".into(), -2.0)]).unwrap();
+    let x_wb = Isometry3::from_parts(
+        Translation3::new(0.1, 0.2, 0.3),
+        UnitQuaternion::from_euler_angles(0.2, 0.1, -0.4),
+    );
+    let mut s = HandSim::new(
+        m.clone(),
+        HandSimOptions {
+            gravity: Vector3::zeros(),
+            initial_positions: Some(q0.clone()),
+            initial_base_pose: x_wb,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let st = s.step(H, &HandInputs::default()).unwrap().clone();
+    for (i, _) in m.joints.iter().enumerate() {
+        assert!((st.joint_positions[i] - q0[i]).abs() < 1e-9, "joint {i}: {} vs {}", st.joint_positions[i], q0[i]);
+    }
+    let x = m.forward_kinematics(&q0);
+    for (li, l) in m.links.iter().enumerate() {
+        let (dp, da) = pose_err(&st.link_poses[li], &(x_wb * x[li]));
+        assert!(dp < 1e-9 && da < 1e-9, "{}: {dp} m, {da} rad", l.name);
+    }
+    // the mimic joint's coupling holds while the leader moves
+    let inputs = s.targets_by_name(&[("a", -0.4), ("b", 1.0)]).unwrap();
+    for _ in 0..1500 {
+        s.step(H, &inputs).unwrap();
+    }
+    let st = s.state();
+    let (ia, ic) = (m.joint_index("a").unwrap(), m.joint_index("c").unwrap());
+    assert!((st.joint_positions[ia] + 0.4).abs() < 1e-4, "a = {}", st.joint_positions[ia]);
+    assert!((st.joint_positions[ic] - (0.01 * st.joint_positions[ia] + 0.003)).abs() < 1e-7);
+    let (q, _) = m
+        .joint_positions(&[("a".into(), st.joint_positions[ia]), ("b".into(), st.joint_positions[m.joint_index("b").unwrap()])])
+        .unwrap();
+    let x = m.forward_kinematics(&q);
+    for (li, l) in m.links.iter().enumerate() {
+        let (dp, da) = pose_err(&st.link_poses[li], &(x_wb * x[li]));
+        assert!(dp < 1e-7 && da < 1e-6, "{}: {dp} m, {da} rad", l.name);
+    }
+}
+
+#[test]
+fn closing_on_nothing_reaches_the_target_within_the_velocity_limit() {
+    // gripper: 40 mm open -> 10 mm, 0.1 m/s limit: 0.3 s of travel
+    let m = shipped("parallel_gripper.urdf");
+    let (il, ir) = (m.joint_index("left_finger_joint").unwrap(), m.joint_index("right_finger_joint").unwrap());
+    let mut q0 = vec![0.0; m.joints.len()];
+    q0[il] = 0.04;
+    for mode in [SimMode::Dynamic, SimMode::Kinematic] {
+        let mut s = sim(m.clone(), Some(q0.clone()), mode);
+        let inputs = s.targets_by_name(&[("left_finger_joint", 0.01)]).unwrap();
+        let mut vmax: f64 = 0.0;
+        let mut at_half = 0.0;
+        for k in 0..800 {
+            let st = s.step(H, &inputs).unwrap();
+            vmax = vmax.max(st.joint_velocities[il].abs());
+            if k == 149 {
+                at_half = st.joint_positions[il];
+            }
+        }
+        let st = s.state();
+        assert!((st.joint_positions[il] - 0.01).abs() < 2e-5, "{mode:?}: {}", st.joint_positions[il]);
+        assert!((st.joint_positions[ir] - st.joint_positions[il]).abs() < 1e-9, "mimic follows");
+        assert!(vmax <= 0.1 * 1.05, "{mode:?}: velocity limit, got {vmax}");
+        // after 0.15 s the set-point is at 40 - 15 mm; the finger tracks it
+        assert!((at_half - 0.025).abs() < 1.5e-3, "{mode:?}: {at_half}");
+        assert!(st.joint_velocities[il].abs() < 1e-3);
+    }
+    // three-finger hand under gravity: every joint to its target
+    let m = shipped("three_finger_hand.urdf");
+    let targets: Vec<(&str, f64)> = vec![
+        ("left_proximal_joint", 0.8),
+        ("left_distal_joint", 0.5),
+        ("middle_proximal_joint", -0.3),
+        ("middle_distal_joint", 0.4),
+        ("right_proximal_joint", 1.0),
+        ("right_distal_joint", 1.2),
+    ];
+    let mut s = sim(m.clone(), None, SimMode::Dynamic);
+    let inputs = s.targets_by_name(&targets).unwrap();
+    for _ in 0..2000 {
+        s.step(H, &inputs).unwrap();
+    }
+    for (n, t) in &targets {
+        let q = s.state().joint_positions[m.joint_index(n).unwrap()];
+        assert!((q - t).abs() < 1e-4, "{n}: {q} vs {t}");
+    }
+}
+
+fn push(model: &HandModel, link: &str, f: Vector3<f64>) -> Vec<Wrench> {
+    let mut w = vec![Wrench::default(); model.links.len()];
+    w[model.link_index(link).unwrap()].force = f;
+    w
+}
+
+#[test]
+fn a_constant_load_beyond_the_effort_limit_stalls_the_finger() {
+    let m = one_finger();
+    let i = m.joint_index("slide").unwrap();
+    for mode in [SimMode::Dynamic, SimMode::Kinematic] {
+        // closing (q -> 0.01) against +y loads of 15 N (< 20 N) and 25 N (> 20 N)
+        for (load, reaches) in [(15.0, true), (25.0, false)] {
+            let mut s = sim(m.clone(), Some(vec![0.03]), mode);
+            let mut inputs = s.targets_by_name(&[("slide", 0.01)]).unwrap();
+            inputs.external_wrenches = push(&m, "finger", Vector3::new(0.0, load, 0.0));
+            for _ in 0..1500 {
+                s.step(H, &inputs).unwrap();
+            }
+            let st = s.state();
+            let (q, tau) = (st.joint_positions[i], st.joint_efforts[i]);
+            if mode == SimMode::Kinematic {
+                // ideal position control: there, and the effort is what it takes
+                assert!((q - 0.01).abs() < 1e-12);
+                assert!((tau + load).abs() < 1e-9, "kinematic effort {tau}");
+                continue;
+            }
+            if reaches {
+                assert!((q - 0.01).abs() < 1e-4, "{load} N: q = {q}");
+                // the servo balances the load: τ = −F within 5 %
+                assert!((tau + load).abs() < 0.05 * load, "{load} N: τ = {tau}");
+            } else {
+                // saturated at the effort limit, pushed back open to the stop
+                assert!((tau + 20.0).abs() < 1e-12, "τ = {tau}");
+                assert!(q > 0.03, "pushed open: q = {q}");
+            }
+        }
+    }
+}
+
+/// Runs a finger closing on a contact spring of stiffness k (N/m) whose
+/// surface is at q_wall, coupled in the staggered scheme: the force of
+/// step n comes from the pose after step n−1. Returns (final force,
+/// final q, peak-to-peak q over the last 0.2 s).
+fn press_on_spring(k: f64, q_wall: f64, implicit: bool) -> (f64, f64, f64) {
+    let m = one_finger();
+    let i = m.joint_index("slide").unwrap();
+    let fl = m.link_index("finger").unwrap();
+    let mut s = sim(m.clone(), Some(vec![0.03]), SimMode::Dynamic);
+    let mut inputs = s.targets_by_name(&[("slide", 0.0)]).unwrap();
+    let mut f = 0.0;
+    let (mut lo, mut hi) = (f64::MAX, f64::MIN);
+    let n = 1500;
+    for step in 0..n {
+        let q = s.state().joint_positions[i];
+        let pen = (q_wall - q).max(0.0);
+        f = k * pen;
+        inputs.external_wrenches = push(&m, "finger", Vector3::new(0.0, f, 0.0));
+        if implicit {
+            let mut ks = vec![None; m.links.len()];
+            if pen > 0.0 {
+                ks[fl] = Some(Matrix3::from_diagonal(&Vector3::new(0.0, k, 0.0)));
+            }
+            inputs.contact_stiffness = ks;
+        }
+        let q = s.step(H, &inputs).unwrap().joint_positions[i];
+        if !q.is_finite() {
+            return (f64::NAN, q, f64::INFINITY);
+        }
+        if step >= n - 200 {
+            lo = lo.min(q);
+            hi = hi.max(q);
+        }
+    }
+    (f, s.state().joint_positions[i], hi - lo)
+}
+
+#[test]
+fn closing_on_a_contact_stalls_at_the_effort_limit_without_chatter() {
+    // soft food contact, 2e4 N/m: plain staggering is stable (ω_c h = 0.63)
+    let (f, q, p2p) = press_on_spring(2e4, 0.02, false);
+    assert!((f - 20.0).abs() < 0.05 * 20.0, "force {f} N vs the 20 N effort limit");
+    assert!((q - (0.02 - 20.0 / 2e4)).abs() < 5e-5, "q = {q}");
+    assert!(p2p < 1e-6, "chatter: {p2p} m peak to peak");
+    // stiff contact, 1e6 N/m (ω_c h = 4.5): the lagged force alone chatters ...
+    let (_, _, p2p_explicit) = press_on_spring(1e6, 0.02, false);
+    // ... the implicit stiffness estimate settles it at the effort limit
+    let (f, q, p2p) = press_on_spring(1e6, 0.02, true);
+    assert!((f - 20.0).abs() < 0.05 * 20.0, "implicit: force {f} N");
+    assert!((q - (0.02 - 20.0 / 1e6)).abs() < 2e-6, "implicit: q = {q}");
+    assert!(p2p < 1e-7, "implicit: {p2p} m peak to peak");
+    assert!(p2p_explicit > 100.0 * p2p.max(1e-9), "explicit lagged coupling at 1e6 N/m: {p2p_explicit}");
+}
+
+#[test]
+fn the_mimic_finger_shares_the_drive_squeeze_force_is_half_the_effort() {
+    // both pads on springs: left pad pushed +y, right pad −y (the object);
+    // the leader's 140 N generalized effort loads two fingers: 70 N each.
+    let m = shipped("parallel_gripper.urdf");
+    let il = m.joint_index("left_finger_joint").unwrap();
+    let ir = m.joint_index("right_finger_joint").unwrap();
+    let (ll, lr) = (m.link_index("left_finger").unwrap(), m.link_index("right_finger").unwrap());
+    let mut q0 = vec![0.0; m.joints.len()];
+    q0[il] = 0.03;
+    let mut s = sim(m.clone(), Some(q0), SimMode::Dynamic);
+    let mut inputs = s.targets_by_name(&[("left_finger_joint", 0.0)]).unwrap();
+    let (k, half_width) = (5e4, 0.02);
+    let (mut fl, mut fr) = (0.0, 0.0);
+    for _ in 0..1500 {
+        let st = s.state();
+        fl = k * (half_width - st.joint_positions[il]).max(0.0);
+        fr = k * (half_width - st.joint_positions[ir]).max(0.0);
+        let mut w = vec![Wrench::default(); m.links.len()];
+        w[ll].force = Vector3::new(0.0, fl, 0.0);
+        w[lr].force = Vector3::new(0.0, -fr, 0.0);
+        inputs.external_wrenches = w;
+        s.step(H, &inputs).unwrap();
+    }
+    assert!((fl - 70.0).abs() < 0.05 * 70.0, "left pad {fl} N");
+    assert!((fr - 70.0).abs() < 0.05 * 70.0, "right pad {fr} N");
+    assert!((s.state().joint_efforts[il] + 140.0).abs() < 1e-9, "saturated drive");
+    assert_eq!(s.state().joint_efforts[ir], 0.0, "the mimic joint is passive");
+}
+
+#[test]
+fn base_motion_carries_every_link() {
+    let m = shipped("parallel_gripper.urdf");
+    let il = m.joint_index("left_finger_joint").unwrap();
+    let mut q0 = vec![0.0; m.joints.len()];
+    q0[il] = 0.02;
+    let to = Isometry3::from_parts(
+        Translation3::new(0.1, -0.05, 0.3),
+        UnitQuaternion::from_euler_angles(0.0, 0.3, 0.5),
+    );
+    let motion = BaseMotion {
+        from: Isometry3::identity(),
+        to,
+        start: 0.1,
+        duration: 0.5,
+    };
+    for mode in [SimMode::Dynamic, SimMode::Kinematic] {
+        let mut s = sim(m.clone(), Some(q0.clone()), mode);
+        let mut inputs = s.targets_by_name(&[("left_finger_joint", 0.02)]).unwrap();
+        let mut worst: f64 = 0.0;
+        for k in 0..900 {
+            let t = (k + 1) as f64 * H;
+            inputs.base_pose = Some(motion.pose_at(t));
+            let st = s.step(H, &inputs).unwrap();
+            let (q, _) = m.joint_positions(&[("left_finger_joint".into(), st.joint_positions[il])]).unwrap();
+            let x = m.forward_kinematics(&q);
+            let x_wb = st.link_poses[m.root];
+            let (dp, da) = pose_err(&x_wb, &motion.pose_at(t));
+            assert!(dp < 1e-12 && da < 1e-12, "{mode:?} base at t = {t}: {dp} m");
+            for li in 0..m.links.len() {
+                let (dp, da) = pose_err(&st.link_poses[li], &(x_wb * x[li]));
+                worst = worst.max(dp);
+                assert!(dp < 1e-7 && da < 1e-7, "{mode:?} link {li} at t = {t}: {dp} m {da} rad");
+            }
+            // the finger holds its opening while carried (servo against inertia and gravity)
+            assert!((st.joint_positions[il] - 0.02).abs() < 2e-4, "{mode:?} q = {}", st.joint_positions[il]);
+        }
+        let st = s.state();
+        let (dp, _) = pose_err(&st.link_poses[m.root], &to);
+        assert!(dp < 1e-12);
+        let gc = st.link_poses[m.link_index("grasp_center").unwrap()].translation.vector;
+        let expect = to * nalgebra::Point3::new(0.0, 0.0, 0.11);
+        assert!((gc - expect.coords).norm() < 1e-7, "{mode:?}: grasp centre {gc:?}");
+        // at rest again: link velocities ~ 0
+        for v in &st.link_linear_velocities {
+            assert!(v.norm() < 1e-2, "{mode:?}: {v:?}");
+        }
+        let _ = worst;
+    }
+}
