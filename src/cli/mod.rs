@@ -35,6 +35,8 @@ enum Command {
     Trial(trial::TrialArgs),
     /// List the material presets.
     Materials,
+    /// Load a URDF hand and print it posed at the given joint values, as JSON.
+    Hand(rheograsp::hand::cli::HandArgs),
     /// Fit material parameters to a compression experiment (thesis 5.2).
     Estimate(estimate::EstimateArgs),
     /// Write a synthetic experiment folder from a simulated trial.
@@ -52,6 +54,7 @@ pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Trial(a) => trial::run(a.resolve()?),
         Command::Materials => materials::run(),
+        Command::Hand(a) => Ok(rheograsp::hand::cli::run_hand(&a)?),
         Command::Estimate(a) => estimate::run(a.resolve()?),
         Command::Synth(a) => synth::run(a.resolve()?),
         Command::Scene(a) => scene::run(a),
