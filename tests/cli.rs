@@ -4,6 +4,8 @@
 use std::path::Path;
 use std::process::Command;
 
+mod common;
+
 fn bin() -> Command {
     Command::new(env!("CARGO_BIN_EXE_rheograsp"))
 }
@@ -125,9 +127,132 @@ fn trial_writes_all_outputs_with_required_keys() {
         let svg = std::fs::read_to_string(out.join(f)).unwrap();
         assert!(svg.starts_with("<svg") || svg.contains("<svg"), "{f}");
     }
-    // a re-run against a read-only path fails cleanly and leaves the old outputs
-    let mesh_json = d.path().join("out/mesh.json");
-    assert!(mesh_json.exists());
+}
+
+/// Makes `dir` unwritable even for root while alive: `chattr +i` (the
+/// immutable attribute stops creating, renaming and deleting entries for
+/// every user, root included; needs ext2/3/4, xfs or btrfs), undone on drop.
+/// Permission bits would not do: root ignores them.
+struct Immutable(std::path::PathBuf);
+
+impl Immutable {
+    fn set(dir: &Path) -> Option<Self> {
+        let ok = Command::new("chattr")
+            .arg("+i")
+            .arg(dir)
+            .status()
+            .is_ok_and(|s| s.success());
+        ok.then(|| Immutable(dir.to_path_buf()))
+    }
+}
+
+impl Drop for Immutable {
+    fn drop(&mut self) {
+        let _ = Command::new("chattr").arg("-i").arg(&self.0).status();
+    }
+}
+
+/// Runs the trial with `out` read-only: under `chattr +i` if the file
+/// system allows it, else inside a private mount namespace (`unshare -m`)
+/// where `out` is bind-mounted onto itself read-only (EROFS also stops
+/// root). None if neither is possible here.
+fn run_trial_read_only(dir: &Path) -> Option<(i32, String)> {
+    let out = dir.join("out");
+    let trial = dir.join("trial.toml");
+    let args = |c: &mut Command| {
+        c.args([
+            "trial",
+            trial.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--quiet",
+        ]);
+    };
+    let result = |o: std::process::Output| {
+        (
+            o.status.code().unwrap_or(-1),
+            String::from_utf8_lossy(&o.stderr).into_owned(),
+        )
+    };
+    if let Some(_guard) = Immutable::set(&out) {
+        let mut c = bin();
+        args(&mut c);
+        return Some(result(c.output().unwrap()));
+    }
+    let script = format!(
+        "mount --bind '{o}' '{o}' && mount -o remount,bind,ro '{o}' && exec '{b}' trial '{t}' --out '{o}' --quiet",
+        o = out.display(),
+        b = env!("CARGO_BIN_EXE_rheograsp"),
+        t = trial.display()
+    );
+    let o = Command::new("unshare")
+        .args(["-m", "sh", "-c", &script])
+        .output()
+        .ok()?;
+    let err = String::from_utf8_lossy(&o.stderr);
+    if err.contains("mount:") || err.contains("unshare:") {
+        return None;
+    }
+    Some(result(o))
+}
+
+/// A re-run into a read-only output folder (see [`run_trial_read_only`] for
+/// how that is made to fail for root too) exits non-zero with an error
+/// naming the output file and leaves every earlier output byte-for-byte
+/// unchanged, with no temporary file left behind. Catches a writer that
+/// truncates in place, leaves partial files, or reports success.
+#[test]
+fn rerun_into_read_only_folder_fails_cleanly_and_keeps_outputs() {
+    let d = tempfile::tempdir().unwrap();
+    let (code, _, err) = run_trial(d.path(), GOOD);
+    assert_eq!(code, 0, "{err}");
+    let out = d.path().join("out");
+    let snapshot = |dir: &Path| {
+        let mut v: Vec<(String, Vec<u8>)> = std::fs::read_dir(dir)
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .filter(|p| p.is_file())
+            .map(|p| {
+                (
+                    p.file_name().unwrap().to_string_lossy().into_owned(),
+                    std::fs::read(&p).unwrap(),
+                )
+            })
+            .collect();
+        v.sort();
+        v
+    };
+    let before = snapshot(&out);
+    assert!(before.iter().any(|(n, _)| n == "summary.json"));
+    // a different trial (other material): a successful write would change
+    // the files
+    std::fs::write(
+        d.path().join("trial.toml"),
+        GOOD.replace("sweets-2-free", "sweets-1-free"),
+    )
+    .unwrap();
+    let Some((code, err)) = run_trial_read_only(d.path()) else {
+        assert!(
+            std::env::var("CI").is_err(),
+            "CI: neither chattr +i nor a read-only bind mount works here"
+        );
+        eprintln!("skipped: cannot make a folder read-only for root here");
+        return;
+    };
+    assert_ne!(code, 0, "the re-run should fail: {err}");
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(
+        err.contains(out.join("summary.json").to_str().unwrap())
+            || err.contains(out.to_str().unwrap()),
+        "error does not name the output: {err}"
+    );
+    let after = snapshot(&out);
+    assert_eq!(
+        before.iter().map(|x| &x.0).collect::<Vec<_>>(),
+        after.iter().map(|x| &x.0).collect::<Vec<_>>(),
+        "files added or removed"
+    );
+    assert!(before == after, "an output file changed");
 }
 
 fn expect_error(toml: &str, needles: &[&str]) {
@@ -243,7 +368,30 @@ fn polygon_object_runs() {
     let s: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(d.path().join("out/summary.json")).unwrap())
             .unwrap();
-    assert!(s["results"]["peak_bottom_force"].as_f64().unwrap() > 0.0);
+    // figure: F(t_p) = k(γ) σ₁(t_p) (Eqs. 5.4, 5.5) on the mesh the trial
+    // wrote, k from the thesis's M_γ and a dense quasi-static solve here
+    let mesh = rheograsp::trial::load_mesh_file(&d.path().join("out/mesh.json")).unwrap();
+    let mat = rheograsp::material::MaterialPresets::shipped()
+        .get("sweets-2-free")
+        .unwrap()
+        .params;
+    let area = mesh.measure();
+    let model = rheograsp::fem::FeModel::new(
+        mesh,
+        vec![mat],
+        vec![0.033 / (area * 0.011)],
+        rheograsp::fem::ModelOptions {
+            thickness: 0.011,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let m = common::thesis_m_gamma(&model, mat.gamma, 0.011);
+    let (k, _) = common::quasi_static_field(&model, &m, model.mesh.node_set("top"));
+    let calc = k * common::sigma_1d(&mat, 0.001, 3.0, 3.0);
+    let peak = s["results"]["peak_bottom_force"].as_f64().unwrap();
+    println!("polygon: peak {peak:.5} N, k σ₁(t_p) = {calc:.5} N");
+    assert!((peak - calc).abs() < 0.01 * calc, "peak {peak} vs k σ₁ {calc}");
     let self_intersecting = GOOD.replace(
         "mesh = [3, 3]",
         "shape = \"polygon\"\noutline = [[0,0],[0.05,0.05],[0.05,0],[0,0.05]]",
@@ -269,11 +417,16 @@ fn materials_lists_every_table() {
     }
 }
 
+/// `synth` (an FE protocol run of the shipped sweets-2-free trial, Table
+/// 6.12: 28.87 s push, 182 s hold, 40 s recovery) then `estimate` (calc
+/// method, quasi-static closed forms) gives back every parameter. The
+/// protocol must be long enough for the slow branch (τ1 = c1/E1 ≈ 1250 s)
+/// to relax visibly: on a 5 s trial c1 is unidentifiable (the fit ran to
+/// its 1e13 Pa·s bound with the other parameters still near the truth).
 #[test]
 fn synth_then_estimate_recovers_the_preset() {
     let d = tempfile::tempdir().unwrap();
-    let f = d.path().join("trial.toml");
-    std::fs::write(&f, GOOD.replace("t_recover = 1.0", "t_recover = 30.0")).unwrap();
+    let f = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/trials/sweets-2-free.toml");
     let exp = d.path().join("exp");
     let out = bin()
         .args([
@@ -316,8 +469,31 @@ fn synth_then_estimate_recovers_the_preset() {
         .get("sweets-2-free")
         .unwrap()
         .params;
+    // every parameter against the truth, canonical branch order (slow
+    // branch first); the experiment is an FE protocol run (implicit
+    // dynamics, exponential branch update) that the calc method fits with
+    // the quasi-static closed forms
     let g = report["estimate"]["gamma"].as_f64().unwrap();
     assert!((g - truth.gamma).abs() < 0.005, "gamma {g}");
+    let canon = |p: [f64; 4]| rheograsp::estimate::canonical(p, None).0;
+    let est_json = &report["estimate"];
+    let get = |k: &str| {
+        est_json[k]
+            .as_f64()
+            .unwrap_or_else(|| panic!("estimate.{k}: {est_json}"))
+    };
+    let e = canon([
+        get("E1"),
+        get("E2"),
+        get("c1") + est_json["alpha1"].as_f64().unwrap_or(0.0),
+        get("c2") + est_json["alpha2"].as_f64().unwrap_or(0.0),
+    ]);
+    let t = canon([truth.E1, truth.E2, truth.c1, truth.c2]);
+    for (k, name) in ["E1", "E2", "c1", "c2"].iter().enumerate() {
+        let rel = ((e[k] - t[k]) / t[k]).abs();
+        println!("{name}: {:.4e} vs true {:.4e} ({:.2} %)", e[k], t[k], 100.0 * rel);
+        assert!(rel < 0.005, "{name} = {} vs true {}", e[k], t[k]);
+    }
     // the written preset runs as a trial material
     let t = GOOD.replace("preset = \"sweets-2-free\"", "file = \"est/mine.toml\"");
     let (code, _, err) = run_trial(d.path(), &t);

@@ -8,6 +8,8 @@ use rheograsp::trial::config::{load_trial, IntegratorKind, IntegratorSettings, O
 use rheograsp::trial::output::run_trial;
 use std::path::Path;
 
+mod common;
+
 #[test]
 fn defaults_are_as_documented() {
     let i = IntegratorSettings::default();
@@ -29,6 +31,17 @@ fn defaults_are_as_documented() {
     assert_eq!(bad.validate().unwrap_err().0, "omega");
 }
 
+/// Every shipped trial loads, runs, and gives the calculation-based figures
+/// of the thesis, computed here: the peak bottom force is k(γ)·σ₁(t_p)
+/// (Eqs. 5.4, 5.5; k from the thesis's M_γ and a dense quasi-static solve
+/// with the trial's pushed nodes, whole top or centred segment) and the
+/// residual dent of the top centre is the 1D free recovery after
+/// t_recover (Eq. 2.27 / 5.2 with the κ switch at release,
+/// `common::free_recovery_1d`): for a uniform object with one γ the FE
+/// field separates into the unit field times the 1D history. Catches any
+/// shipped trial whose material, protocol or integrator settings are wrong
+/// (e.g. c3 scaled by 1.1 or the κ switch delayed changes these figures by
+/// more than the 0.1 % band).
 #[test]
 fn every_shipped_trial_loads_and_runs() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/trials");
@@ -39,12 +52,35 @@ fn every_shipped_trial_loads_and_runs() {
             let t = load_trial(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
             let run = run_trial(&t, |_| {}).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
             let r = &run.result;
-            assert!(
-                r.peak_bottom_force > 0.0 && r.residual_top_center > 0.0,
-                "{}",
-                p.display()
+            let pr = &t.config.protocol;
+            let mat = t.material;
+            assert_eq!(t.model_options.plane, PlaneMode::Strain);
+            assert_eq!(t.model_options.gravity, 0.0);
+            let m = common::thesis_m_gamma(&run.model, mat.gamma, t.model_options.thickness);
+            let (k, _) = common::quasi_static_field(&run.model, &m, &r.pushed_nodes);
+            let peak_calc = k * common::sigma_1d(&mat, pr.velocity, pr.t_push, pr.t_push);
+            let res_calc =
+                common::free_recovery_1d(&mat, pr.velocity, pr.t_push, pr.t_hold, pr.t_recover);
+            println!(
+                "{:<28} peak {:.4} N (k σ₁ {:.4}), residual {:.4} mm (1D {:.4})",
+                p.file_name().unwrap().to_string_lossy(),
+                r.peak_bottom_force,
+                peak_calc,
+                r.residual_top_center * 1e3,
+                res_calc * 1e3
             );
-            assert!(r.residual_top_center < t.config.protocol.applied_displacement());
+            assert!(
+                (r.peak_bottom_force - peak_calc).abs() < 1e-3 * peak_calc,
+                "{}: peak {} vs k σ₁(t_p) {peak_calc}",
+                p.display(),
+                r.peak_bottom_force
+            );
+            assert!(
+                (r.residual_top_center - res_calc).abs() < 1e-3 * res_calc,
+                "{}: residual {} vs 1D recovery {res_calc}",
+                p.display(),
+                r.residual_top_center
+            );
             n += 1;
         }
     }
@@ -141,4 +177,105 @@ fn presets_equal_thesis_tables() {
         assert!(close(d.alpha1, v[4]) && close(d.alpha2, v[5]));
         assert!(d.validate().is_ok());
     }
+}
+
+/// Gmsh MSH 4.1 ASCII of a triangle mesh: one surface entity, no physical
+/// groups, node tags in reverse order (tag = N − index), so the reader must
+/// map tags rather than rely on file order.
+fn write_msh41(path: &Path, mesh: &rheograsp::mesh::Mesh<2>) {
+    let n = mesh.n_nodes();
+    let ne = mesh.n_elements();
+    let (lo, hi) = mesh.bounding_box();
+    let mut s = String::from("$MeshFormat\n4.1 0 8\n$EndMeshFormat\n$Entities\n0 0 1 0\n");
+    s += &format!("1 {} {} 0 {} {} 0 0 0\n$EndEntities\n", lo[0], lo[1], hi[0], hi[1]);
+    s += &format!("$Nodes\n1 {n} 1 {n}\n2 1 0 {n}\n");
+    for i in 0..n {
+        s += &format!("{}\n", n - i);
+    }
+    for p in &mesh.nodes {
+        s += &format!("{:.17e} {:.17e} 0\n", p[0], p[1]);
+    }
+    s += &format!("$EndNodes\n$Elements\n1 {ne} 1 {ne}\n2 1 2 {ne}\n");
+    for (k, e) in mesh.element_iter().enumerate() {
+        s += &format!("{} {} {} {}\n", k + 1, n - e[0], n - e[1], n - e[2]);
+    }
+    s += "$EndElements\n";
+    std::fs::write(path, s).unwrap();
+}
+
+/// Trials on mesh files: the same 4 × 3 rectangle given in memory
+/// (`shape = "rectangle"`), as a Gmsh `.msh` without "bottom"/"top" groups
+/// and as a `mesh.json` without `bottom`/`top` (both take the documented
+/// fallback: the nodes at the lowest / highest y) must give the same run to
+/// round-off, and the peak equals k(γ)·σ₁(t_p) from the thesis's M_γ
+/// computed in the test. Catches a missing fallback (the `.msh` path had
+/// none: the trial failed with "no 'bottom' nodes"), a tag/order mix-up in
+/// the reader, or a wrong density from the imported area.
+#[test]
+fn trials_on_msh_and_mesh_json_match_the_mesh_built_in_memory() {
+    use rheograsp::mesh::structured::{rectangle, DiagonalPattern};
+    let d = tempfile::tempdir().unwrap();
+    let (w, h, nx, ny) = (0.05, 0.04, 4, 3);
+    let mesh = rectangle(w, h, nx, ny, DiagonalPattern::Symmetric).unwrap();
+    write_msh41(&d.path().join("rect.msh"), &mesh);
+    let json = serde_json::json!({
+        "nodes": mesh.nodes.iter().map(|p| [p[0], p[1]]).collect::<Vec<_>>(),
+        "elements": mesh.element_iter().map(|e| e.to_vec()).collect::<Vec<_>>(),
+    });
+    std::fs::write(d.path().join("rect.json"), json.to_string()).unwrap();
+    let text = |object: &str| {
+        format!(
+            r#"
+name = "mesh-file"
+[object]
+{object}
+width = {w}
+height = {h}
+thickness = 0.01
+mass = 0.024
+[material]
+preset = "sweets-1-dual"
+[protocol]
+push = "top"
+velocity = 0.001
+t_push = 3.0
+t_hold = 2.0
+t_recover = 2.0
+[output]
+sample_interval = 0.5
+"#
+        )
+    };
+    let run = |name: &str, object: &str| {
+        let f = d.path().join(name);
+        std::fs::write(&f, text(object)).unwrap();
+        let t = load_trial(&f).unwrap_or_else(|e| panic!("{name}: {e}"));
+        run_trial(&t, |_| {}).unwrap_or_else(|e| panic!("{name}: {e}"))
+    };
+    let a = run("rect.toml", &format!("mesh = [{nx}, {ny}]"));
+    let b = run("msh.toml", "shape = \"mesh\"\nmesh_file = \"rect.msh\"");
+    let c = run("json.toml", "shape = \"mesh\"\nmesh_file = \"rect.json\"");
+    let peak = a.result.peak_bottom_force;
+    for (what, r) in [("msh", &b), ("mesh.json", &c)] {
+        assert_eq!(r.result.bottom_nodes.len(), nx + 1, "{what}: bottom fallback");
+        assert_eq!(r.result.pushed_nodes.len(), nx + 1, "{what}: top fallback");
+        assert!(
+            (r.model.total_mass() - 0.024).abs() < 1e-12,
+            "{what}: mass {}",
+            r.model.total_mass()
+        );
+        assert_eq!(r.result.bottom_force.len(), a.result.bottom_force.len());
+        for (x, y) in r.result.bottom_force.iter().zip(&a.result.bottom_force) {
+            assert!((x - y).abs() < 1e-9 * peak, "{what}: force {x} vs {y}");
+        }
+        let dr = (r.result.residual_top_center - a.result.residual_top_center).abs();
+        assert!(dr < 1e-9 * a.result.residual_top_center, "{what}: residual");
+    }
+    // an absolute figure for all three: F(t_p) = k(γ) σ₁(t_p) (Eqs. 5.4, 5.5)
+    let mat = a.model.materials[0];
+    let m = common::thesis_m_gamma(&a.model, mat.gamma, 0.01);
+    let (k, _) = common::quasi_static_field(&a.model, &m, a.model.mesh.node_set("top"));
+    let calc = k * common::sigma_1d(&mat, 0.001, 3.0, 3.0);
+    println!("peak {peak:.6} N, k σ₁(t_p) = {calc:.6} N");
+    assert!((peak - calc).abs() < 1e-3 * calc, "peak {peak} vs {calc}");
 }

@@ -1,6 +1,13 @@
 #![allow(clippy::needless_range_loop)]
 //! Parameter estimation (thesis 5.2, 6.3) on synthetic experiments from
-//! known parameters.
+//! known parameters. The noise-free exact-recovery test makes its data with
+//! a model written in the test (no `estimate::calc`); the others fit FE
+//! protocol runs (implicit dynamics, exponential branch update) with the
+//! quasi-static closed forms. Every parameter (γ, E1, E2, c1, c2, and the
+//! α's for dual moduli) is checked against the truth in canonical branch
+//! order (slow branch first), never the fitter's self-reported error.
+
+mod common;
 
 use rheograsp::estimate::calc::{self, Push};
 use rheograsp::estimate::experiment::{load_experiment, write_experiment, Experiment};
@@ -145,28 +152,47 @@ fn calculated_force_agrees_with_fe_protocol() {
     }
 }
 
-/// An experiment whose force and shapes are the closed forms themselves.
+/// An experiment made by a model written here, independently of the fitter:
+/// the force is k(γ)·σ₁(t) with σ₁ from the thesis's Eqs. 2.20/2.21
+/// (`common::branch_stresses_1d`) and k from the thesis's connection
+/// matrices (Eqs. 3.12–3.14, `common::thesis_m_gamma`, dense LU); the held
+/// and final marker positions are the unit quasi-static field (same dense
+/// solve) times the applied displacement and the 1D free recovery
+/// (`common::free_recovery_1d`), interpolated barycentrically here. Nothing
+/// of `estimate::calc` or `estimate::fields` is used to make the data.
 fn closed_form_experiment(truth: &FiveElement) -> Experiment {
     let mut exp = synth("clay-red-08-sumc", 0.0, 0.0, Some(300.0), 1);
-    let qs = QuasiStatic::new(&exp).unwrap();
-    let f = qs.field(truth.gamma, false).unwrap();
-    let pr = &exp.protocol;
-    let push = Push {
-        v: pr.velocity,
-        t_push: pr.t_push,
-        t_hold: pr.t_hold,
-        k: f.k,
-        c3: truth.c3,
-    };
-    let p = [truth.E1, truth.E2, truth.c1, truth.c2];
-    exp.force = exp.t.iter().map(|&t| calc::force(&push, &p, t)).collect();
-    let x0: Vec<[f64; 2]> = exp.markers.iter().map(|m| m.x0).collect();
-    let u = Interpolator::new(&qs.model, &x0).unwrap().eval(&f.u);
-    let d = pr.applied_displacement();
-    let s = calc::final_displacement(&push, &p, [p[2], p[3]], pr.t_recover).unwrap();
-    for (m, u) in exp.markers.iter_mut().zip(&u) {
-        m.held = [m.x0[0] + d * u[0], m.x0[1] + d * u[1]];
-        m.fin = [m.x0[0] + s * u[0], m.x0[1] + s * u[1]];
+    let o = &exp.object;
+    let model = common::rect_model(
+        o.width,
+        o.height,
+        o.thickness,
+        o.mass,
+        exp.model.mesh[0],
+        exp.model.mesh[1],
+        *truth,
+    );
+    let m = common::thesis_m_gamma(&model, truth.gamma, o.thickness);
+    let (k, vhat) = common::quasi_static_field(&model, &m, model.mesh.node_set("top"));
+    let pr = exp.protocol.clone();
+    let t_rel = pr.t_release();
+    exp.force = exp
+        .t
+        .iter()
+        .map(|&t| {
+            if t <= t_rel {
+                k * common::sigma_1d(truth, pr.velocity, pr.t_push, t)
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    let d = pr.velocity * pr.t_push;
+    let s = common::free_recovery_1d(truth, pr.velocity, pr.t_push, pr.t_hold, pr.t_recover);
+    for mk in exp.markers.iter_mut() {
+        let u = common::interpolate_2d(&model, vhat.as_slice(), mk.x0).expect("marker inside");
+        mk.held = [mk.x0[0] + d * u[0], mk.x0[1] + d * u[1]];
+        mk.fin = [mk.x0[0] + s * u[0], mk.x0[1] + s * u[1]];
     }
     exp
 }
@@ -618,7 +644,29 @@ fn shipped_experiments_load_and_give_back_their_presets() {
         },
     )
     .unwrap();
-    assert!(r.fit["top_residual_rel_error"].as_f64().unwrap().abs() < 0.01);
+    // every parameter against the preset the experiment was made from (the
+    // FE trial config/trials/sweets-1-dual.toml, see the README's
+    // estimation section): γ, E1, E2 and c_load = c + α per branch (by
+    // check_params). The final shape is one scalar, so only one combination
+    // of the two c_unload = c − α is identifiable (module doc of
+    // `estimate`): check that combination against the truth through the 1D
+    // free recovery written in the test (Eq. 2.27 with the switch at
+    // release, `common::free_recovery_1d`), not the fitter's own residual.
     let truth = presets.get("sweets-1-dual").unwrap().params;
-    assert!(rel(r.estimate.c1 + r.estimate.alpha1, truth.c1 + truth.alpha1) < 0.03);
+    check_params(&r.estimate, &truth, 0.03, "sweets-1-dual");
+    let pr = &exp.protocol;
+    let rec = |m: &FiveElement| {
+        common::free_recovery_1d(m, pr.velocity, pr.t_push, pr.t_hold, pr.t_recover)
+    };
+    let (want, got) = (rec(&truth), rec(&r.estimate.material()));
+    println!(
+        "sweets-1-dual: 1D residual after {} s with the estimate {:.4} mm, truth {:.4} mm",
+        pr.t_recover,
+        got * 1e3,
+        want * 1e3
+    );
+    assert!(rel(got, want) < 0.005, "residual {got} vs {want}");
+    // the α's make a difference: the loading-only set recovers far more
+    let load_only = truth.loading_equivalent();
+    assert!(rel(rec(&load_only), want) > 0.2);
 }

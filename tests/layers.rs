@@ -83,6 +83,12 @@ fn shape_by_ref(s: &SceneSetup, r: &SceneResult, label: &str) -> Vec<([f64; 2], 
     v
 }
 
+/// Separate meshes tied by interface constraints and one conforming mesh
+/// with per-element materials are the same discrete problem (the tie rows
+/// u_a = u_b merge the duplicated nodes, whose lumped masses add up to the
+/// conforming node's), so forces and shapes must agree to round-off (1e-8
+/// relative). Catches a wrong interface row (sign, missing component), a
+/// wrong per-element material assignment or a mass split that loses mass.
 #[test]
 fn separate_and_conforming_layers_agree() {
     let (ss, rs) = run(&layered_text("separate", "sweets-2-dual", "sweets-1-dual"));
@@ -95,13 +101,17 @@ fn separate_and_conforming_layers_agree() {
     assert!(ss.model.mesh.n_nodes() > sc.model.mesh.n_nodes());
     // interface constraint keeps the meshes together
     assert!(rs.max_interface_gap < 1e-9, "gap {}", rs.max_interface_gap);
-    // forces within 2 % (they are the same discrete problem)
+    // forces to 1e-8 relative (the same discrete problem)
+    assert_eq!(rs.bottom_force.len(), rc.bottom_force.len());
     let e = max_rel(&rs.bottom_force, &rc.bottom_force);
-    assert!(e < 0.02, "bottom force differs by {e}");
+    println!("bottom force: worst relative difference {e:.2e}");
+    assert!(e < 1e-8, "bottom force differs by {e}");
     let fi_s: Vec<f64> = rs.instrument_forces.iter().map(|f| f[0][1]).collect();
     let fi_c: Vec<f64> = rc.instrument_forces.iter().map(|f| f[0][1]).collect();
-    assert!(max_rel(&fi_s, &fi_c) < 0.02);
-    // shapes: every node position at the end of the hold within 2 % of the
+    let e = max_rel(&fi_s, &fi_c);
+    println!("instrument force: worst relative difference {e:.2e}");
+    assert!(e < 1e-8, "instrument force differs by {e}");
+    // shapes: every node position at the end of the hold within 1e-8 of the
     // largest displacement
     let a = shape_by_ref(&ss, &rs, "t=8");
     let b = shape_by_ref(&sc, &rc, "t=8");
@@ -114,7 +124,7 @@ fn separate_and_conforming_layers_agree() {
     for (p, q) in a.iter().zip(&b) {
         assert_eq!(p.0, q.0);
         let d = ((p.1[0] - q.1[0]).powi(2) + (p.1[1] - q.1[1]).powi(2)).sqrt();
-        assert!(d < 0.02 * umax, "node at {:?}: {d}", p.0);
+        assert!(d < 1e-8 * umax, "node at {:?}: {d}", p.0);
     }
 }
 
@@ -132,8 +142,11 @@ fn equal_layers_match_uniform_object() {
     );
     let (su, ru) = run(&text);
     assert!(su.interface_pairs.is_empty());
+    // the same discrete problem again (equal layers of 2 rows each = the
+    // 4 × 6 uniform mesh): round-off only
     let e = max_rel(&ru.bottom_force, &rl.bottom_force);
-    assert!(e < 0.01, "bottom force differs by {e}");
+    println!("equal layers vs uniform: worst relative difference {e:.2e}");
+    assert!(e < 1e-8, "bottom force differs by {e}");
 }
 
 #[test]

@@ -39,14 +39,25 @@ pub(crate) fn file_mesh(trial: &ResolvedTrial) -> Result<crate::mesh::Mesh<2>, S
 
 /// Reads a 2D mesh file: rheograsp's `mesh.json` (`nodes`, `elements`,
 /// optional `bottom`/`top`/`top_all`; bottom/top default to the nodes at the
-/// lowest/highest y) or a Gmsh MSH 4.1 file (`.msh`).
+/// lowest/highest y) or a Gmsh MSH 4.1 file (`.msh`; physical groups named
+/// `bottom`/`top` if present, else the same lowest/highest-y fallback).
 pub fn load_mesh_file(path: &std::path::Path) -> Result<crate::mesh::Mesh<2>, String> {
     let path = path.to_path_buf();
     let name = path.display().to_string();
     if path.extension().is_some_and(|e| e == "msh") {
-        return crate::mesh::gmsh::load_msh2(&path)
-            .map(|(m, _)| m)
-            .map_err(|e| e.to_string());
+        let (mut mesh, _) = crate::mesh::gmsh::load_msh2(&path).map_err(|e| e.to_string())?;
+        // no physical groups "bottom"/"top": the nodes at the lowest/highest y
+        let (lo, hi) = mesh.bounding_box();
+        let tol = 1e-9 * (hi - lo).norm();
+        if mesh.node_set("bottom").is_empty() {
+            let b = mesh.nodes_where(1, lo[1], tol);
+            mesh.set_node_set("bottom", b);
+        }
+        if mesh.node_set("top").is_empty() {
+            let t = mesh.nodes_where(1, hi[1], tol);
+            mesh.set_node_set("top", t);
+        }
+        return Ok(mesh);
     }
     let text = std::fs::read_to_string(&path).map_err(|e| format!("{name}: cannot read: {e}"))?;
     #[derive(serde::Deserialize)]

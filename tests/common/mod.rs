@@ -200,3 +200,162 @@ pub fn trapz(t: &[f64], y: &[f64]) -> f64 {
 
 /// The thesis's sweets material 1 object (Table 6.2): W, H, T (m), mass (kg).
 pub const SWEETS1: (f64, f64, f64, f64) = (0.058, 0.0595, 0.012, 0.05243);
+
+/// Branch stresses σ_1, σ_2 of the 1D parallel five-element model under the
+/// push–hold protocol, written from the thesis's Eqs. 2.20 (push, constant
+/// rate v) and 2.21 (hold), with the loading viscosities c_i + α_i. The
+/// "strain" is the top displacement (rate v), so the stresses are per unit
+/// force factor k (N/m). Valid for 0 ≤ t ≤ t_p + t_h.
+pub fn branch_stresses_1d(m: &FiveElement, v: f64, t_p: f64, t: f64) -> [f64; 2] {
+    let e = [m.E1, m.E2];
+    let c = [m.c1 + m.alpha1, m.c2 + m.alpha2];
+    let mut s = [0.0; 2];
+    for i in 0..2 {
+        let r = e[i] / c[i];
+        s[i] = if t <= t_p {
+            c[i] * v * (1.0 - (-r * t).exp())
+        } else {
+            c[i] * v * (1.0 - (-r * t_p).exp()) * (-r * (t - t_p)).exp()
+        };
+    }
+    s
+}
+
+/// Exact free evolution (total stress σ = 0) of the 1D five-element model
+/// over `t` s from displacement `eps0` and branch stresses `s0`, with branch
+/// viscosities `c` (c_i + α_i while κ = +1, c_i − α_i after the switch).
+///
+/// Derivation (as Eq. 2.27): summing the branch laws
+/// σ̇_i/E_i + σ_i/c_i = ε̇ weighted by c_i and using σ = σ_1 + σ_2 + c3 ε̇
+/// gives Σc ε̇ = σ + Σ (c_i/E_i) σ̇_i, so with σ = 0
+/// ε(t) = ε(0) + Σ (c_i/E_i)(σ_i(t) − σ_i(0)) / Σc. The branch stresses
+/// obey σ̇ = A σ with A_ij = −E_i/c3 − δ_ij E_i/c_i (from
+/// ε̇ = −(σ_1 + σ_2)/c3), solved exactly by the 2×2 matrix exponential
+/// (real negative eigenvalues: A = −diag(E)(diag(1/c) + 11ᵀ/c3)).
+/// `t = ∞` gives the Eq. 2.27 / 5.2 limit.
+pub fn free_evolution_1d(
+    m: &FiveElement,
+    eps0: f64,
+    s0: [f64; 2],
+    c: [f64; 2],
+    t: f64,
+) -> (f64, [f64; 2]) {
+    use nalgebra::{Matrix2, Vector2};
+    let e = [m.E1, m.E2];
+    let sum_c = c[0] + c[1] + m.c3;
+    let s = if t.is_infinite() {
+        Vector2::zeros()
+    } else {
+        let a = Matrix2::new(
+            -e[0] / m.c3 - e[0] / c[0],
+            -e[0] / m.c3,
+            -e[1] / m.c3,
+            -e[1] / m.c3 - e[1] / c[1],
+        );
+        let tr = a[(0, 0)] + a[(1, 1)];
+        let disc = (tr * tr / 4.0 - a.determinant()).sqrt();
+        let l = [tr / 2.0 - disc, tr / 2.0 + disc];
+        // Sylvester: e^{At} = Σ_k e^{l_k t} (A − l_j I)/(l_k − l_j)
+        let id = Matrix2::identity();
+        let exp_at = (a - id * l[1]) * ((l[0] * t).exp() / (l[0] - l[1]))
+            + (a - id * l[0]) * ((l[1] * t).exp() / (l[1] - l[0]));
+        exp_at * Vector2::new(s0[0], s0[1])
+    };
+    let eps = eps0 + (c[0] / e[0] * (s[0] - s0[0]) + c[1] / e[1] * (s[1] - s0[1])) / sum_c;
+    (eps, [s[0], s[1]])
+}
+
+/// Loading (κ = +1) and unloading (κ = −1) branch viscosities.
+pub fn viscosities(m: &FiveElement) -> ([f64; 2], [f64; 2]) {
+    (
+        [m.c1 + m.alpha1, m.c2 + m.alpha2],
+        [m.c1 - m.alpha1, m.c2 - m.alpha2],
+    )
+}
+
+/// Top displacement (m, positive down) of the 1D five-element model
+/// `t_rec` s after a push (rate v for t_p) and a hold t_h, released into
+/// free recovery with the unloading viscosities (κ = −1 at release,
+/// Eq. 2.31); see [`free_evolution_1d`].
+pub fn free_recovery_1d(m: &FiveElement, v: f64, t_p: f64, t_h: f64, t_rec: f64) -> f64 {
+    let s0 = branch_stresses_1d(m, v, t_p, t_p + t_h);
+    free_evolution_1d(m, v * t_p, s0, viscosities(m).1, t_rec).0
+}
+
+/// Branch stresses while the top is pulled back at speed `v_r` (rate −v_r,
+/// loading viscosities) for `tau` s from branch stresses `s0`: the exact
+/// solution of σ̇_i + σ_i/τ_i = −E_i v_r (Eq. 2.20 with a negative rate on
+/// top of the decaying initial stress).
+pub fn retract_branches_1d(m: &FiveElement, s0: [f64; 2], v_r: f64, tau: f64) -> [f64; 2] {
+    let e = [m.E1, m.E2];
+    let c = viscosities(m).0;
+    let mut s = [0.0; 2];
+    for i in 0..2 {
+        let x = (-e[i] / c[i] * tau).exp();
+        s[i] = s0[i] * x - c[i] * v_r * (1.0 - x);
+    }
+    s
+}
+
+/// Time τ* after the start of a retraction at speed `v_r` (glued top) at
+/// which the 1D force σ₁ = σ_1 + σ_2 − c3 v_r first reaches zero: where a
+/// full-top pusher that can only push loses contact. Bisection on
+/// [0, tau_max]; None if σ₁ stays positive.
+pub fn retraction_loss_time_1d(m: &FiveElement, s0: [f64; 2], v_r: f64, tau_max: f64) -> Option<f64> {
+    let f = |tau: f64| {
+        let s = retract_branches_1d(m, s0, v_r, tau);
+        s[0] + s[1] - m.c3 * v_r
+    };
+    if f(0.0) <= 0.0 {
+        return Some(0.0);
+    }
+    if f(tau_max) > 0.0 {
+        return None;
+    }
+    let (mut lo, mut hi) = (0.0, tau_max);
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if f(mid) > 0.0 {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    Some(hi)
+}
+
+/// Closed-form ∫_0^{t_p+t_h} σ₁ dt of the 1D model (per unit k), from
+/// integrating Eqs. 2.20, 2.21 term by term (dashpot c3 v while pushing).
+pub fn stress_integral_1d(m: &FiveElement, v: f64, t_p: f64, t_h: f64) -> f64 {
+    let e = [m.E1, m.E2];
+    let c = [m.c1 + m.alpha1, m.c2 + m.alpha2];
+    let mut s = m.c3 * v * t_p;
+    for i in 0..2 {
+        let tau = c[i] / e[i];
+        let x = 1.0 - (-t_p / tau).exp();
+        s += c[i] * v * (t_p - tau * x) + c[i] * v * x * tau * (1.0 - (-t_h / tau).exp());
+    }
+    s
+}
+
+/// Barycentric interpolation of a nodal field `u` (2 dofs per node) of a
+/// triangle mesh at point `p`; None outside the mesh.
+pub fn interpolate_2d(model: &FeModel<2>, u: &[f64], p: [f64; 2]) -> Option<[f64; 2]> {
+    for e in model.mesh.element_iter() {
+        let x = [0, 1, 2].map(|a| model.mesh.nodes[e[a]]);
+        let det = (x[1][0] - x[0][0]) * (x[2][1] - x[0][1]) - (x[2][0] - x[0][0]) * (x[1][1] - x[0][1]);
+        let l1 = ((p[0] - x[0][0]) * (x[2][1] - x[0][1]) - (x[2][0] - x[0][0]) * (p[1] - x[0][1])) / det;
+        let l2 = ((x[1][0] - x[0][0]) * (p[1] - x[0][1]) - (p[0] - x[0][0]) * (x[1][1] - x[0][1])) / det;
+        let l = [1.0 - l1 - l2, l1, l2];
+        if l.iter().all(|&w| w > -1e-9) {
+            let mut r = [0.0; 2];
+            for a in 0..3 {
+                for k in 0..2 {
+                    r[k] += l[a] * u[2 * e[a] + k];
+                }
+            }
+            return Some(r);
+        }
+    }
+    None
+}
