@@ -10,6 +10,8 @@ use rheograsp::trial::protocol::{
 };
 use std::path::Path as FsPath;
 
+mod common;
+
 fn scene(text: &str) -> Result<SceneSetup, SceneError> {
     let cfg: SceneConfig = toml::from_str(text).map_err(|e| SceneError::Parse {
         file: "test".into(),
@@ -298,6 +300,28 @@ fn fig45_contact_lost_earlier_with_switching() {
     assert_eq!(sw.kappa_switches, 1);
 }
 
+/// A flat instrument wider than the object pushes the whole top (sweets
+/// material 1, dual moduli): 1 mm in 5 s, hold 5 s, pulled back 1 mm in 1 s,
+/// then 9 s of recovery.
+///
+/// * Push and hold: forces equal the constrained-top protocol (< 1 % of the
+///   peak).
+/// * Loss: for a full-top push the FE field is the unit field times the 1D
+///   history, so every top node loses contact together when the retracting
+///   pusher's force would turn tensile. The test predicts that instant from
+///   the 1D closed form during retraction (σ_i(τ) = σ_i(t_r) e^{−τ/τ_i} −
+///   c_i v_r (1 − e^{−τ/τ_i}), σ₁ = σ_1 + σ_2 − c3 v_r = 0, loading
+///   viscosities) and requires the scene's loss in the step that crosses it
+///   (t* ≤ loss ≤ t* + dt), not merely "during the retraction".
+/// * After the loss: the bottom force is ≈ 0 (free recovery, quasi-static)
+///   and the final dent of the top centre equals the 1D free recovery from
+///   the last glued state (one free step with κ = +1, then κ = −1 from the
+///   switch), within 0.2 %.
+///
+/// Catches (each tried once by breaking the code and restoring it): a sign
+/// flip in the loss test of the contact row (contact never lost, or lost
+/// at once), a κ switch delayed by one step (final dent off by 1.9 %), and
+/// c3 scaled by 1.1 (the loss instant moves by more than one step).
 #[test]
 fn flat_instrument_reproduces_constrained_top_protocol() {
     let (w, h) = (0.058, 0.0595);
@@ -320,7 +344,7 @@ width = 0.1
 height = 0.01
 path = {{ waypoints = [[0.0, {x}, {y0}], [5.0, {x}, {y1}], [10.0, {x}, {y1}], [11.0, {x}, {y0}]] }}
 [scene]
-duration = 10.0
+duration = 20.0
 dt = 0.1
 dt_min = 0.1
 [output]
@@ -363,6 +387,52 @@ sample_interval = 0.1
     assert!(
         worst < 0.01 * peak,
         "worst difference {worst} N of peak {peak} N"
+    );
+
+    // predicted loss: the 1D force during retraction reaches zero
+    let mat = s.model.materials[0];
+    let (v, t_p, t_r, v_r, dt) = (0.0002, 5.0, 10.0, 0.001, 0.1);
+    let s_r = common::branch_stresses_1d(&mat, v, t_p, t_r);
+    let tau = common::retraction_loss_time_1d(&mat, s_r, v_r, 1.0).expect("loss while retracting");
+    let t_pred = t_r + tau;
+    let loss = r.loss[0].expect("contact lost");
+    println!("loss: predicted {t_pred:.4} s, scene {loss:.4} s (dt {dt} s)");
+    assert!(
+        loss >= t_pred - 1e-9 && loss <= t_pred + dt + 1e-9,
+        "loss {loss} s not in the step after the predicted {t_pred} s"
+    );
+    // every top node is released in that same step
+    let top = s.model.mesh.node_set("top");
+    let released: Vec<_> = r.events.iter().filter(|e| !e.3).collect();
+    assert_eq!(released.len(), top.len());
+    assert!(released.iter().all(|e| (e.0 - loss).abs() < 1e-9));
+    assert_eq!(r.kappa_switches, 1);
+    assert!((r.kappa_switch.unwrap() - loss).abs() < 1e-9);
+    // after the loss: no force, and the 1D free recovery of the dent
+    for (k, &t) in r.t.iter().enumerate() {
+        if t > loss + dt + 1e-9 {
+            assert!(r.bottom_force[k].abs() < 1e-3 * peak, "t = {t}: {}", r.bottom_force[k]);
+        }
+    }
+    let (c_load, c_unload) = common::viscosities(&mat);
+    let t_glued = loss - dt;
+    let sg = common::retract_branches_1d(&mat, s_r, v_r, t_glued - t_r);
+    let eg = v * t_p - v_r * (t_glued - t_r);
+    let (e1, s1) = common::free_evolution_1d(&mat, eg, sg, c_load, dt);
+    let (e_end, _) = common::free_evolution_1d(&mat, e1, s1, c_unload, 20.0 - loss);
+    let centre = *top
+        .iter()
+        .min_by(|&&a, &&b| {
+            let da = (s.model.mesh.nodes[a].x - w / 2.0).abs();
+            let db = (s.model.mesh.nodes[b].x - w / 2.0).abs();
+            da.partial_cmp(&db).unwrap()
+        })
+        .unwrap();
+    let dent = -r.final_state.u[centre * 2 + 1];
+    println!("final dent: scene {:.5} mm, 1D {:.5} mm", dent * 1e3, e_end * 1e3);
+    assert!(
+        (dent - e_end).abs() < 2e-3 * e_end,
+        "final dent {dent} vs 1D {e_end}"
     );
 }
 

@@ -14,6 +14,8 @@ use rheograsp::trial::protocol::{
     run_protocol, IntegratorKind, IntegratorSettings, ProtocolSpec, PushMode,
 };
 
+mod common;
+
 /// Deterministic pseudo-random numbers in [-1, 1).
 struct Lcg(u64);
 impl Lcg {
@@ -273,6 +275,15 @@ fn slab(nx: usize, ny: usize, nz: usize) -> FeModel<3> {
     FeModel::new(mesh, vec![p], vec![1200.0], ModelOptions::default()).unwrap()
 }
 
+/// A box wider than the slab pushes its whole top (2 mm in 2 s, hold 2 s,
+/// pulled back to the start in 2 s, recovery to 14 s): forces equal the constrained-top protocol
+/// (< 1 % of the peak); the loss is predicted independently from the 1D
+/// closed form during retraction (the instant the pusher's force would turn
+/// tensile) and must fall in the step crossing it, all top nodes together;
+/// after it the bottom force vanishes and the final dent is the 1D free
+/// recovery from the last glued state (0.2 %). Catches a flipped sign in
+/// the loss test of the contact rows, a κ switch delayed by a step, c3
+/// scaled by 1.1 (see the 2D twin in tests/contact.rs).
 #[test]
 fn flat_box_push_reproduces_constrained_top_protocol() {
     let model = slab(2, 1, 2);
@@ -302,11 +313,11 @@ fn flat_box_push_reproduces_constrained_top_protocol() {
             wp(0.0, c),
             wp(tp, [c[0], c[1], c[2] - v * tp]),
             wp(tp + th, [c[0], c[1], c[2] - v * tp]),
-            wp(tp + th + 0.5, [c[0], c[1], c[2] + 0.005]),
+            wp(tp + th + 2.0, c),
         ],
     );
     let settings = Scene3dSettings {
-        duration: tp + th + 1.0,
+        duration: tp + th + 10.0, // recovery long enough to settle (τ_unload ≤ 1.4 s)
         dt: Some(dt),
         dt_min: dt,
         ..Default::default()
@@ -351,17 +362,56 @@ fn flat_box_push_reproduces_constrained_top_protocol() {
             })
             .fold(0.0, f64::max)
     );
-    // onset in the first step; released while retracting; kappa once
+    // onset in the first step; kappa once
     assert!(r.onset[0].unwrap() <= dt + 1e-12);
+    // loss: predicted from the 1D closed form during retraction (the pusher
+    // force would turn tensile: σ_1 + σ_2 − c3 v_r = 0), scene loss in the
+    // step that crosses it
+    let mat = model.materials[0];
+    let t_r = tp + th;
+    let v_r = v * tp / 2.0;
+    let s_r = common::branch_stresses_1d(&mat, v, tp, t_r);
+    let tau = common::retraction_loss_time_1d(&mat, s_r, v_r, 2.0).expect("loss while retracting");
+    let t_pred = t_r + tau;
     let loss = r.loss[0].unwrap();
+    eprintln!("3D flat: loss predicted {t_pred:.4} s, scene {loss:.4} s (dt {dt} s)");
     assert!(
-        loss > tp + th && loss <= tp + th + 0.5 + 1e-9,
-        "loss {loss}"
+        loss >= t_pred - 1e-9 && loss <= t_pred + dt + 1e-9,
+        "loss {loss} s not in the step after the predicted {t_pred} s"
     );
+    let top = model.mesh.node_set("top");
+    let released: Vec<_> = r.events.iter().filter(|e| !e.3).collect();
+    assert_eq!(released.len(), top.len());
+    assert!(released.iter().all(|e| (e.0 - loss).abs() < 1e-9));
     assert_eq!(r.kappa_switches, 1);
     assert!((r.kappa_switch.unwrap() - loss).abs() < 1e-12);
     assert_eq!(*r.contact_counts.last().unwrap(), vec![0]);
     assert!(r.max_penetration < 1e-12, "{}", r.max_penetration);
+    // after the loss: no bottom force, and the dent of the top centre is the
+    // 1D free recovery from the last glued state (one free step with
+    // κ = +1, then κ = −1 from the switch)
+    for (k, &t) in r.t.iter().enumerate() {
+        if t > loss + dt + 1e-9 {
+            assert!(r.bottom_force[k].abs() < 1e-3 * peak, "t = {t}: {}", r.bottom_force[k]);
+        }
+    }
+    let (c_load, c_unload) = common::viscosities(&mat);
+    let t_glued = loss - dt;
+    let sg = common::retract_branches_1d(&mat, s_r, v_r, t_glued - t_r);
+    let eg = v * tp - v_r * (t_glued - t_r);
+    let (e1, s1) = common::free_evolution_1d(&mat, eg, sg, c_load, dt);
+    let (e_end, _) = common::free_evolution_1d(&mat, e1, s1, c_unload, setup.settings.duration - loss);
+    let centre = top
+        .iter()
+        .copied()
+        .find(|&n| (model.mesh.nodes[n] - Vector3::new(0.01, 0.0, 0.02)).norm() < 1e-12)
+        .unwrap();
+    let dent = -r.final_state.u[centre * 3 + 2];
+    eprintln!("3D flat: final dent {:.5} mm, 1D {:.5} mm", dent * 1e3, e_end * 1e3);
+    assert!(
+        (dent - e_end).abs() < 2e-3 * e_end,
+        "final dent {dent} vs 1D {e_end}"
+    );
 }
 
 fn ball_setup(offset: Vector3<f64>) -> Scene3dSetup {
