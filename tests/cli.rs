@@ -207,23 +207,26 @@ fn rerun_into_read_only_folder_fails_cleanly_and_keeps_outputs() {
     let (code, _, err) = run_trial(d.path(), GOOD);
     assert_eq!(code, 0, "{err}");
     let out = d.path().join("out");
-    let snapshot = |dir: &Path| {
-        let mut v: Vec<(String, Vec<u8>)> = std::fs::read_dir(dir)
-            .unwrap()
-            .map(|e| e.unwrap().path())
-            .filter(|p| p.is_file())
-            .map(|p| {
-                (
-                    p.file_name().unwrap().to_string_lossy().into_owned(),
-                    std::fs::read(&p).unwrap(),
-                )
-            })
-            .collect();
+    // every file under out/ (shapes/*.vtu included), path and bytes
+    fn snapshot(dir: &Path, v: &mut Vec<(String, Vec<u8>)>) {
+        for e in std::fs::read_dir(dir).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                snapshot(&p, v);
+            } else {
+                v.push((p.display().to_string(), std::fs::read(&p).unwrap()));
+            }
+        }
         v.sort();
+    }
+    let snap = |dir: &Path| {
+        let mut v = Vec::new();
+        snapshot(dir, &mut v);
         v
     };
-    let before = snapshot(&out);
-    assert!(before.iter().any(|(n, _)| n == "summary.json"));
+    let before = snap(&out);
+    assert!(before.iter().any(|(n, _)| n.ends_with("/summary.json")));
+    assert!(before.iter().any(|(n, _)| n.ends_with(".vtu")));
     // a different trial (other material): a successful write would change
     // the files
     std::fs::write(
@@ -241,12 +244,12 @@ fn rerun_into_read_only_folder_fails_cleanly_and_keeps_outputs() {
     };
     assert_ne!(code, 0, "the re-run should fail: {err}");
     assert!(!err.contains("panicked"), "{err}");
+    // the first file written is summary.json: the error names it
     assert!(
-        err.contains(out.join("summary.json").to_str().unwrap())
-            || err.contains(out.to_str().unwrap()),
-        "error does not name the output: {err}"
+        err.contains(out.join("summary.json").to_str().unwrap()),
+        "error does not name the output file: {err}"
     );
-    let after = snapshot(&out);
+    let after = snap(&out);
     assert_eq!(
         before.iter().map(|x| &x.0).collect::<Vec<_>>(),
         after.iter().map(|x| &x.0).collect::<Vec<_>>(),

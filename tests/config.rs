@@ -38,10 +38,11 @@ fn defaults_are_as_documented() {
 /// residual dent of the top centre is the 1D free recovery after
 /// t_recover (Eq. 2.27 / 5.2 with the κ switch at release,
 /// `common::free_recovery_1d`): for a uniform object with one γ the FE
-/// field separates into the unit field times the 1D history. Catches any
-/// shipped trial whose material, protocol or integrator settings are wrong
-/// (e.g. c3 scaled by 1.1 or the κ switch delayed changes these figures by
-/// more than the 0.1 % band).
+/// field separates into the unit field times the 1D history (agreement
+/// ≤ 1.3e-4 on all 19). Catches a shipped trial whose material, protocol or
+/// step settings drift from the closed forms by more than 0.1 % (a wrong
+/// release-time κ or branch viscosity moves the residual by far more; c3
+/// is too small to show here, see tests/mesh_convergence_2d.rs).
 #[test]
 fn every_shipped_trial_loads_and_runs() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/trials");

@@ -319,9 +319,10 @@ fn fig45_contact_lost_earlier_with_switching() {
 ///   switch), within 0.2 %.
 ///
 /// Catches (each tried once by breaking the code and restoring it): a sign
-/// flip in the loss test of the contact row (contact never lost, or lost
-/// at once), a κ switch delayed by one step (final dent off by 1.9 %), and
-/// c3 scaled by 1.1 (the loss instant moves by more than one step).
+/// flip in the loss test of the contact rows (contact released at once:
+/// the push no longer matches the protocol) and a κ switch delayed by one
+/// step (final dent 0.699 vs 0.708 mm, 1.2 %, even with the
+/// switch-equals-loss assertion removed).
 #[test]
 fn flat_instrument_reproduces_constrained_top_protocol() {
     let (w, h) = (0.058, 0.0595);

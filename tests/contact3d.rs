@@ -281,9 +281,9 @@ fn slab(nx: usize, ny: usize, nz: usize) -> FeModel<3> {
 /// closed form during retraction (the instant the pusher's force would turn
 /// tensile) and must fall in the step crossing it, all top nodes together;
 /// after it the bottom force vanishes and the final dent is the 1D free
-/// recovery from the last glued state (0.2 %). Catches a flipped sign in
-/// the loss test of the contact rows, a κ switch delayed by a step, c3
-/// scaled by 1.1 (see the 2D twin in tests/contact.rs).
+/// recovery from the last glued state (0.2 %). Catches (tried once) a
+/// flipped sign in the loss test of the contact rows and a κ switch delayed
+/// by one step (dent 1.023 vs 1.035 mm, 1.1 %).
 #[test]
 fn flat_box_push_reproduces_constrained_top_protocol() {
     let model = slab(2, 1, 2);

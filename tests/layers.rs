@@ -87,8 +87,9 @@ fn shape_by_ref(s: &SceneSetup, r: &SceneResult, label: &str) -> Vec<([f64; 2], 
 /// with per-element materials are the same discrete problem (the tie rows
 /// u_a = u_b merge the duplicated nodes, whose lumped masses add up to the
 /// conforming node's), so forces and shapes must agree to round-off (1e-8
-/// relative). Catches a wrong interface row (sign, missing component), a
-/// wrong per-element material assignment or a mass split that loses mass.
+/// relative). Catches a wrong interface row (tried once: a flipped sign in
+/// the tie row opens a 2 mm gap), a wrong per-element material assignment
+/// or a mass split that loses mass.
 #[test]
 fn separate_and_conforming_layers_agree() {
     let (ss, rs) = run(&layered_text("separate", "sweets-2-dual", "sweets-1-dual"));

@@ -17,12 +17,12 @@
 //!   `cargo test --test mesh_convergence_2d -- --nocapture` if the physics
 //!   changes on purpose).
 //!
-//! Catches: scaling c3 by 1.1 in the model moves the peak by ≈ 0.01 % only
-//! (c3·v is small here), but breaks the reference comparison (1e-6); a wrong
-//! κ or branch update breaks the residual check; a wrong element stiffness
-//! breaks the k·σ₁ check (verified once by scaling c3 by 1.1 in
-//! `FiveElement::branch_viscosities`' dashpot use and by dropping the c3
-//! term: both fail here).
+//! Catches (tried once by breaking the code, then restored): c3 scaled by
+//! 1.1 in the implicit step moves the figures by ≈ 1e-5 relative only
+//! (c3 v is tiny against the branch stresses here), which the committed
+//! reference comparison (2e-6) catches and the physics checks cannot; a
+//! wrong branch update or κ breaks the residual check (2e-4), a wrong
+//! element stiffness the k·σ₁ check (0.2 %).
 
 mod common;
 
