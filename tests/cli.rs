@@ -394,7 +394,10 @@ fn polygon_object_runs() {
     let calc = k * common::sigma_1d(&mat, 0.001, 3.0, 3.0);
     let peak = s["results"]["peak_bottom_force"].as_f64().unwrap();
     println!("polygon: peak {peak:.5} N, k σ₁(t_p) = {calc:.5} N");
-    assert!((peak - calc).abs() < 0.01 * calc, "peak {peak} vs k σ₁ {calc}");
+    assert!(
+        (peak - calc).abs() < 0.01 * calc,
+        "peak {peak} vs k σ₁ {calc}"
+    );
     let self_intersecting = GOOD.replace(
         "mesh = [3, 3]",
         "shape = \"polygon\"\noutline = [[0,0],[0.05,0.05],[0.05,0],[0,0.05]]",
@@ -494,7 +497,12 @@ fn synth_then_estimate_recovers_the_preset() {
     let t = canon([truth.E1, truth.E2, truth.c1, truth.c2]);
     for (k, name) in ["E1", "E2", "c1", "c2"].iter().enumerate() {
         let rel = ((e[k] - t[k]) / t[k]).abs();
-        println!("{name}: {:.4e} vs true {:.4e} ({:.2} %)", e[k], t[k], 100.0 * rel);
+        println!(
+            "{name}: {:.4e} vs true {:.4e} ({:.2} %)",
+            e[k],
+            t[k],
+            100.0 * rel
+        );
         assert!(rel < 0.005, "{name} = {} vs true {}", e[k], t[k]);
     }
     // the written preset runs as a trial material

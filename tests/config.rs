@@ -188,7 +188,10 @@ fn write_msh41(path: &Path, mesh: &rheograsp::mesh::Mesh<2>) {
     let ne = mesh.n_elements();
     let (lo, hi) = mesh.bounding_box();
     let mut s = String::from("$MeshFormat\n4.1 0 8\n$EndMeshFormat\n$Entities\n0 0 1 0\n");
-    s += &format!("1 {} {} 0 {} {} 0 0 0\n$EndEntities\n", lo[0], lo[1], hi[0], hi[1]);
+    s += &format!(
+        "1 {} {} 0 {} {} 0 0 0\n$EndEntities\n",
+        lo[0], lo[1], hi[0], hi[1]
+    );
     s += &format!("$Nodes\n1 {n} 1 {n}\n2 1 0 {n}\n");
     for i in 0..n {
         s += &format!("{}\n", n - i);
@@ -258,7 +261,11 @@ sample_interval = 0.5
     let c = run("json.toml", "shape = \"mesh\"\nmesh_file = \"rect.json\"");
     let peak = a.result.peak_bottom_force;
     for (what, r) in [("msh", &b), ("mesh.json", &c)] {
-        assert_eq!(r.result.bottom_nodes.len(), nx + 1, "{what}: bottom fallback");
+        assert_eq!(
+            r.result.bottom_nodes.len(),
+            nx + 1,
+            "{what}: bottom fallback"
+        );
         assert_eq!(r.result.pushed_nodes.len(), nx + 1, "{what}: top fallback");
         assert!(
             (r.model.total_mass() - 0.024).abs() < 1e-12,

@@ -4,6 +4,7 @@
 use nalgebra::Vector2;
 use rheograsp::contact::geometry::{point_in_triangle, signed_area};
 use rheograsp::contact::*;
+use rheograsp::material::FiveElement;
 use rheograsp::scene::*;
 use rheograsp::trial::protocol::{
     run_protocol, IntegratorKind, IntegratorSettings, ProtocolSpec, PushMode,
@@ -412,7 +413,11 @@ sample_interval = 0.1
     // after the loss: no force, and the 1D free recovery of the dent
     for (k, &t) in r.t.iter().enumerate() {
         if t > loss + dt + 1e-9 {
-            assert!(r.bottom_force[k].abs() < 1e-3 * peak, "t = {t}: {}", r.bottom_force[k]);
+            assert!(
+                r.bottom_force[k].abs() < 1e-3 * peak,
+                "t = {t}: {}",
+                r.bottom_force[k]
+            );
         }
     }
     let (c_load, c_unload) = common::viscosities(&mat);
@@ -430,7 +435,11 @@ sample_interval = 0.1
         })
         .unwrap();
     let dent = -r.final_state.u[centre * 2 + 1];
-    println!("final dent: scene {:.5} mm, 1D {:.5} mm", dent * 1e3, e_end * 1e3);
+    println!(
+        "final dent: scene {:.5} mm, 1D {:.5} mm",
+        dent * 1e3,
+        e_end * 1e3
+    );
     assert!(
         (dent - e_end).abs() < 2e-3 * e_end,
         "final dent {dent} vs 1D {e_end}"
@@ -474,11 +483,352 @@ fn outputs_have_the_documented_keys() {
     }
 }
 
+/// Energy balance of every shipped 2D contact scene (flat, curved and
+/// static instruments, layers, gravity; not the remeshing scene, whose mesh
+/// changes mid-run): the work done on the object by the instruments (and
+/// gravity) equals the energy in the Maxwell springs + what the dashpots
+/// dissipated + the kinetic energy, within 1 % over the run and per phase
+/// (phases between the instruments' waypoint times; 2.5 % for phases
+/// shorter than 2 s, and from the end of the free sag for gravity scenes). The energy terms are
+/// computed in the test from the displacement history (`energy_2d`), run
+/// with uniform steps and a snapshot at every step; the reconstruction is
+/// checked against the solver's final branch stresses. Catches a contact
+/// force that does not do the work it reports (wrong multiplier sign or
+/// lever arm), a dashpot term dropped or scaled in the step, a wrong κ.
 #[test]
-fn shipped_scenes_load() {
+fn shipped_scenes_balance_energy() {
     for e in std::fs::read_dir("config/scenes").unwrap() {
         let p = e.unwrap().path();
-        let s = load_scene(&p).unwrap_or_else(|e| panic!("{e}"));
+        let mut s = load_scene(&p).unwrap_or_else(|e| panic!("{e}"));
         assert!(!s.instruments.is_empty(), "{}", p.display());
+        if s.instruments.iter().any(|i| i.remesh) {
+            continue;
+        }
+        let dur = s.settings.duration;
+        let h = if dur <= 40.0 { 0.05 } else { 0.1 };
+        s.settings.dt = Some(h);
+        s.settings.dt_min = h;
+        s.sample_interval = h;
+        let n = (dur / h).round() as usize;
+        s.extra_instants = (1..n).map(|k| k as f64 * h).collect();
+        let r = run_scene(&s, |_| {}).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+        let en = energy_2d(&s, &r);
+        let name = p.file_name().unwrap().to_string_lossy().into_owned();
+        // the reconstruction is the solver's state
+        let bmax = en.branch_max;
+        let berr = en
+            .branch_end
+            .iter()
+            .zip(&r.final_state.branch)
+            .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+        println!(
+            "{name}: branch reconstruction error {:.2e} of the largest",
+            berr / bmax
+        );
+        assert!(
+            berr <= 1e-8 * bmax,
+            "{name}: branch reconstruction off by {berr} of {bmax}"
+        );
+        let last = en.t.len() - 1;
+        assert!(
+            (en.t[last] - dur).abs() < 1e-9,
+            "{name}: history ends at {}",
+            en.t[last]
+        );
+        let bal = |k: usize| {
+            en.work[k] + en.work_gravity[k] - en.spring[k] - en.dissipated[k] - en.kinetic[k]
+        };
+        // with gravity the object first sags freely onto its support before
+        // any instrument moves; backward Euler damps that free dynamics
+        // numerically (energy the model's dashpots do not see), so the
+        // balance is taken from the end of that first phase
+        let first_move = s
+            .instruments
+            .iter()
+            .flat_map(|i| i.path.waypoints.iter().map(|w| w.t))
+            .filter(|&t| t > 0.0)
+            .fold(f64::INFINITY, f64::min);
+        let k_start = if s.model.options.gravity > 0.0 {
+            en.t.iter().position(|&t| t >= first_move - 1e-9).unwrap()
+        } else {
+            0
+        };
+        let scale = en.work[last]
+            .abs()
+            .max(en.dissipated[last])
+            .max(en.work_gravity[last].abs());
+        println!(
+            "{name}: W {:.4e} J, W_g {:.4e} J, spring {:.4e} J, dissipated {:.4e} J, kinetic {:.1e} J, imbalance {:.2e} (from t = {} s)",
+            en.work[last], en.work_gravity[last], en.spring[last], en.dissipated[last], en.kinetic[last],
+            (bal(last) - bal(k_start)) / scale, en.t[k_start]
+        );
+        assert!(scale > 0.0);
+        assert!(
+            (bal(last) - bal(k_start)).abs() <= 0.01 * scale,
+            "{name}: imbalance {:.3e} of {scale:.3e} J",
+            bal(last) - bal(k_start)
+        );
+        // per phase
+        let mut cuts: Vec<f64> = s
+            .instruments
+            .iter()
+            .flat_map(|i| i.path.waypoints.iter().map(|w| w.t))
+            .filter(|&t| t > 0.0 && t < dur)
+            .collect();
+        cuts.push(dur);
+        cuts.sort_by(|a, b| a.partial_cmp(b).unwrap());
+        cuts.dedup_by(|a, b| (*a - *b).abs() < 1e-9);
+        let mut k0 = k_start;
+        for c in cuts {
+            let k1 = en.t.iter().position(|&t| t >= c - 1e-9).unwrap();
+            if k1 <= k0 {
+                continue;
+            }
+            let d = |v: &[f64]| v[k1] - v[k0];
+            let phase_scale = d(&en.work)
+                .abs()
+                .max(d(&en.dissipated))
+                .max(d(&en.spring).abs())
+                .max(d(&en.work_gravity).abs());
+            let imb = bal(k1) - bal(k0);
+            println!(
+                "  phase {:.2}–{:.2} s: imbalance {:.2e} of {phase_scale:.3e} J",
+                en.t[k0],
+                en.t[k1],
+                imb / phase_scale.max(1e-300)
+            );
+            // 1 % per phase; 2.5 % for phases shorter than 2 s (a 1 s
+            // retraction is 10 steps on the long scenes' 0.1 s step, where
+            // the contact loss inside a step costs up to 1.1 %)
+            let tol = if en.t[k1] - en.t[k0] < 2.0 - 1e-9 {
+                0.025
+            } else {
+                0.01
+            };
+            assert!(
+                imb.abs() <= tol * phase_scale.max(1e-3 * scale),
+                "{name}, phase {}–{} s: imbalance {imb:.3e} of {phase_scale:.3e} J",
+                en.t[k0],
+                en.t[k1]
+            );
+            k0 = k1;
+        }
     }
+}
+
+/// Energy terms of a 2D scene run, computed here from the displacement
+/// history (one snapshot per step) and the reference geometry.
+struct Energy2d {
+    /// Step end times.
+    t: Vec<f64>,
+    /// Work done on the object by the instruments up to t (J), trapezoid of
+    /// F·Δp + M Δθ with the reported forces and poses.
+    work: Vec<f64>,
+    /// Work of gravity up to t (J).
+    work_gravity: Vec<f64>,
+    /// Elastic energy in the Maxwell springs at t (J).
+    spring: Vec<f64>,
+    /// Energy dissipated by the Maxwell dashpots and the dashpot c3 up to t (J).
+    dissipated: Vec<f64>,
+    /// Kinetic energy at t (J), lumped mass, v = Δu/h (backward Euler).
+    kinetic: Vec<f64>,
+    /// Branch stresses at the end, reconstructed ((e*2+i)*3+k).
+    branch_end: Vec<f64>,
+    /// Largest |branch stress component| over the run (Pa).
+    branch_max: f64,
+}
+
+/// Reconstructs the energies of a scene run whose steps all end on its
+/// snapshots. Per element (reference triangle, Cauchy strain, plane strain
+/// D̂ of Eq. 3.3 from γ, Voigt with engineering shear, volume A·T):
+/// ε = B u; over a step the strain is linear in time (the implicit step's
+/// assumption), so each Maxwell branch σ̇ + σ/τ = E D̂ ε̇ has the exact
+/// solution σ(s) = e^{−s/τ} σ_n + E τ (1 − e^{−s/τ}) D̂ ε̇; the spring
+/// stores ½ σᵀ(E D̂)⁻¹σ and the dashpot dissipates σᵀ(c D̂)⁻¹σ (integrated
+/// by Simpson's rule on 8 intervals); the dashpot c3 dissipates
+/// c3 ε̇ᵀ D̂ ε̇ h. κ is +1 for the steps up to the reported switch and −1
+/// after it.
+fn energy_2d(setup: &SceneSetup, r: &SceneResult) -> Energy2d {
+    let model = &setup.model;
+    let mesh = &model.mesh;
+    let th = model.options.thickness;
+    let n = mesh.n_nodes();
+    // displacement history at every step end
+    let mut t = vec![0.0];
+    let mut us: Vec<Vec<f64>> = vec![vec![0.0; 2 * n]];
+    for s in &r.snapshots {
+        if s.t > *t.last().unwrap() + 1e-9 {
+            t.push(s.t);
+            us.push(
+                (0..n)
+                    .flat_map(|a| {
+                        [
+                            s.positions[a][0] - mesh.nodes[a].x,
+                            s.positions[a][1] - mesh.nodes[a].y,
+                        ]
+                    })
+                    .collect(),
+            );
+        }
+    }
+    // element data
+    struct El {
+        ids: [usize; 3],
+        b: [[f64; 6]; 3],
+        vol: f64,
+        d: [[f64; 3]; 3],
+        m: FiveElement,
+    }
+    let els: Vec<El> = mesh
+        .element_iter()
+        .enumerate()
+        .map(|(e, ids)| {
+            let x = [0, 1, 2].map(|a| mesh.nodes[ids[a]]);
+            let area = 0.5
+                * ((x[1].x - x[0].x) * (x[2].y - x[0].y) - (x[2].x - x[0].x) * (x[1].y - x[0].y));
+            let mut b = [[0.0; 6]; 3];
+            for a in 0..3 {
+                let (j, k) = ((a + 1) % 3, (a + 2) % 3);
+                let by = (x[j].y - x[k].y) / (2.0 * area);
+                let cx = (x[k].x - x[j].x) / (2.0 * area);
+                b[0][2 * a] = by;
+                b[1][2 * a + 1] = cx;
+                b[2][2 * a] = cx;
+                b[2][2 * a + 1] = by;
+            }
+            let m = model.materials[mesh.regions[e]];
+            let g = m.gamma;
+            let lam = g / ((1.0 + g) * (1.0 - 2.0 * g));
+            let mu = 1.0 / (2.0 * (1.0 + g));
+            let d = [
+                [lam + 2.0 * mu, lam, 0.0],
+                [lam, lam + 2.0 * mu, 0.0],
+                [0.0, 0.0, mu],
+            ];
+            El {
+                ids: [ids[0], ids[1], ids[2]],
+                b,
+                vol: area * th,
+                d,
+                m,
+            }
+        })
+        .collect();
+    let mv = |d: &[[f64; 3]; 3], x: &[f64; 3]| -> [f64; 3] {
+        [0, 1, 2].map(|i| d[i][0] * x[0] + d[i][1] * x[1] + d[i][2] * x[2])
+    };
+    let dot = |a: &[f64; 3], b: &[f64; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+    // D̂⁻¹ per element: σᵀ D̂⁻¹ σ via solving (closed form of the block)
+    let dinv = |d: &[[f64; 3]; 3], s: &[f64; 3]| -> [f64; 3] {
+        let det = d[0][0] * d[1][1] - d[0][1] * d[1][0];
+        [
+            (d[1][1] * s[0] - d[0][1] * s[1]) / det,
+            (-d[1][0] * s[0] + d[0][0] * s[1]) / det,
+            s[2] / d[2][2],
+        ]
+    };
+    // lumped mass
+    let mut mass = vec![0.0; n];
+    for (e, el) in els.iter().enumerate() {
+        let rho = model.densities[mesh.regions[e]];
+        for &a in &el.ids {
+            mass[a] += rho * el.vol / 3.0;
+        }
+    }
+    let g = model.options.gravity;
+    let ne = els.len();
+    let mut sig = vec![[[0.0f64; 3]; 2]; ne];
+    let mut out = Energy2d {
+        t: t.clone(),
+        work: vec![0.0],
+        work_gravity: vec![0.0],
+        spring: vec![0.0],
+        dissipated: vec![0.0],
+        kinetic: vec![0.0],
+        branch_end: Vec::new(),
+        branch_max: 0.0,
+    };
+    // sample index of each step end (samples every step)
+    let sample_of = |tt: f64| {
+        r.t.iter()
+            .position(|&s| (s - tt).abs() < 1e-9)
+            .unwrap_or_else(|| panic!("no sample at t = {tt}"))
+    };
+    let switch = r.kappa_switch.unwrap_or(f64::INFINITY);
+    for step in 1..t.len() {
+        let h = t[step] - t[step - 1];
+        let unloading = t[step - 1] >= switch - 1e-9;
+        let (u0, u1) = (&us[step - 1], &us[step]);
+        let mut dis = 0.0;
+        let mut spring = 0.0;
+        for (e, el) in els.iter().enumerate() {
+            let mut de = [0.0; 3];
+            for i in 0..3 {
+                for (a, &node) in el.ids.iter().enumerate() {
+                    for k in 0..2 {
+                        de[i] += el.b[i][2 * a + k] * (u1[2 * node + k] - u0[2 * node + k]);
+                    }
+                }
+            }
+            let rate = de.map(|x| x / h);
+            let drate = mv(&el.d, &rate);
+            let es = [el.m.E1, el.m.E2];
+            let cs = if unloading {
+                [el.m.c1 - el.m.alpha1, el.m.c2 - el.m.alpha2]
+            } else {
+                [el.m.c1 + el.m.alpha1, el.m.c2 + el.m.alpha2]
+            };
+            for i in 0..2 {
+                let tau = cs[i] / es[i];
+                let s0 = sig[e][i];
+                let at = |s: f64| -> [f64; 3] {
+                    let x = (-s / tau).exp();
+                    [0, 1, 2].map(|k| x * s0[k] + es[i] * tau * (1.0 - x) * drate[k])
+                };
+                // Simpson, 8 intervals
+                let m = 8;
+                let mut acc = 0.0;
+                for j in 0..=m {
+                    let s = at(h * j as f64 / m as f64);
+                    let w = if j == 0 || j == m {
+                        1.0
+                    } else if j % 2 == 1 {
+                        4.0
+                    } else {
+                        2.0
+                    };
+                    acc += w * dot(&s, &dinv(&el.d, &s)) / cs[i];
+                }
+                dis += acc * h / (3.0 * m as f64) * el.vol;
+                sig[e][i] = at(h);
+                out.branch_max = sig[e][i].iter().fold(out.branch_max, |m, x| m.max(x.abs()));
+                spring += 0.5 * dot(&sig[e][i], &dinv(&el.d, &sig[e][i])) / es[i] * el.vol;
+            }
+            dis += el.m.c3 * dot(&rate, &drate) * h * el.vol;
+        }
+        let mut kin = 0.0;
+        let mut wg = 0.0;
+        for a in 0..n {
+            let vx = (u1[2 * a] - u0[2 * a]) / h;
+            let vy = (u1[2 * a + 1] - u0[2 * a + 1]) / h;
+            kin += 0.5 * mass[a] * (vx * vx + vy * vy);
+            wg += -mass[a] * g * (u1[2 * a + 1] - u0[2 * a + 1]);
+        }
+        let (k0, k1) = (sample_of(t[step - 1]), sample_of(t[step]));
+        let mut w = 0.0;
+        for i in 0..setup.instruments.len() {
+            let (f0, f1) = (r.instrument_forces[k0][i], r.instrument_forces[k1][i]);
+            let (p0, p1) = (r.poses[k0][i], r.poses[k1][i]);
+            for c in 0..3 {
+                w += 0.5 * (f0[c] + f1[c]) * (p1[c] - p0[c]);
+            }
+        }
+        out.work.push(out.work[step - 1] + w);
+        out.work_gravity.push(out.work_gravity[step - 1] + wg);
+        out.dissipated.push(out.dissipated[step - 1] + dis);
+        out.spring.push(spring);
+        out.kinetic.push(kin);
+    }
+    out.branch_end = sig.iter().flat_map(|s| [s[0], s[1]]).flatten().collect();
+    out
 }

@@ -392,7 +392,11 @@ fn flat_box_push_reproduces_constrained_top_protocol() {
     // κ = +1, then κ = −1 from the switch)
     for (k, &t) in r.t.iter().enumerate() {
         if t > loss + dt + 1e-9 {
-            assert!(r.bottom_force[k].abs() < 1e-3 * peak, "t = {t}: {}", r.bottom_force[k]);
+            assert!(
+                r.bottom_force[k].abs() < 1e-3 * peak,
+                "t = {t}: {}",
+                r.bottom_force[k]
+            );
         }
     }
     let (c_load, c_unload) = common::viscosities(&mat);
@@ -400,14 +404,19 @@ fn flat_box_push_reproduces_constrained_top_protocol() {
     let sg = common::retract_branches_1d(&mat, s_r, v_r, t_glued - t_r);
     let eg = v * tp - v_r * (t_glued - t_r);
     let (e1, s1) = common::free_evolution_1d(&mat, eg, sg, c_load, dt);
-    let (e_end, _) = common::free_evolution_1d(&mat, e1, s1, c_unload, setup.settings.duration - loss);
+    let (e_end, _) =
+        common::free_evolution_1d(&mat, e1, s1, c_unload, setup.settings.duration - loss);
     let centre = top
         .iter()
         .copied()
         .find(|&n| (model.mesh.nodes[n] - Vector3::new(0.01, 0.0, 0.02)).norm() < 1e-12)
         .unwrap();
     let dent = -r.final_state.u[centre * 3 + 2];
-    eprintln!("3D flat: final dent {:.5} mm, 1D {:.5} mm", dent * 1e3, e_end * 1e3);
+    eprintln!(
+        "3D flat: final dent {:.5} mm, 1D {:.5} mm",
+        dent * 1e3,
+        e_end * 1e3
+    );
     assert!(
         (dent - e_end).abs() < 2e-3 * e_end,
         "final dent {dent} vs 1D {e_end}"

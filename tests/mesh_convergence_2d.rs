@@ -73,8 +73,14 @@ fn mesh_convergence_thesis_5_1() {
     let sum_c = mat.c1 + mat.c2 + mat.c3;
     let d_inf = stress_integral_1d(&mat, V, T_PUSH, T_HOLD) / sum_c; // Eq. 5.2, t → ∞
     let d_inf_rec = free_recovery_1d(&mat, V, T_PUSH, T_HOLD, f64::INFINITY);
-    assert!((d_inf - d_inf_rec).abs() < 1e-9 * d_inf, "two closed forms of Eq. 5.2");
-    let sigma_tp: f64 = branch_stresses_1d(&mat, V, T_PUSH, T_PUSH).iter().sum::<f64>() + mat.c3 * V;
+    assert!(
+        (d_inf - d_inf_rec).abs() < 1e-9 * d_inf,
+        "two closed forms of Eq. 5.2"
+    );
+    let sigma_tp: f64 = branch_stresses_1d(&mat, V, T_PUSH, T_PUSH)
+        .iter()
+        .sum::<f64>()
+        + mat.c3 * V;
     println!(
         "1D: residual at t_end {:.6} mm (Eq. 5.2 limit ∫σ₁dt/Σc = {:.6} mm), σ₁(t_p) = {sigma_tp:.4} N/m",
         d_pred * 1e3,
@@ -111,7 +117,9 @@ fn mesh_convergence_thesis_5_1() {
         let m = thesis_m_gamma(&model, mat.gamma, thick);
         let (k, _) = quasi_static_field(&model, &m, model.mesh.node_set("top"));
         let peak_calc = k * sigma_tp;
-        let hold_calc = k * branch_stresses_1d(&mat, V, T_PUSH, T_PUSH + T_HOLD).iter().sum::<f64>();
+        let hold_calc = k * branch_stresses_1d(&mat, V, T_PUSH, T_PUSH + T_HOLD)
+            .iter()
+            .sum::<f64>();
         assert!(
             (r.peak_bottom_force - peak_calc).abs() < 2e-3 * peak_calc,
             "{n}x{n}: peak {} vs k σ₁ = {peak_calc}",
@@ -148,13 +156,22 @@ fn mesh_convergence_thesis_5_1() {
         let d1 = rows[k] - rows[k + 1];
         let d2 = rows[k + 1] - rows[k + 2];
         let p = (d1 / d2).log2();
-        println!("peak-force differences {d1:.2e} -> {d2:.2e} (ratio {:.2}, order {p:.2})", d1 / d2);
+        println!(
+            "peak-force differences {d1:.2e} -> {d2:.2e} (ratio {:.2}, order {p:.2})",
+            d1 / d2
+        );
         assert!(d1 > 0.0 && d2 > 0.0, "coarser mesh should be stiffer");
-        assert!((0.9..=2.1).contains(&p), "observed order {p:.2} outside [0.9, 2.1]");
+        assert!(
+            (0.9..=2.1).contains(&p),
+            "observed order {p:.2} outside [0.9, 2.1]"
+        );
     }
     // Richardson estimate of the converged peak with the last observed order
     let p = ((rows[1] - rows[2]) / (rows[2] - rows[3])).log2();
     let f_inf = rows[3] - (rows[2] - rows[3]) / (2f64.powf(p) - 1.0);
     println!("Richardson extrapolated peak {f_inf:.4} N");
-    assert!((rows[3] - f_inf) / f_inf < 0.01, "16x16 within 1 % of the extrapolated peak");
+    assert!(
+        (rows[3] - f_inf) / f_inf < 0.01,
+        "16x16 within 1 % of the extrapolated peak"
+    );
 }

@@ -301,7 +301,12 @@ pub fn retract_branches_1d(m: &FiveElement, s0: [f64; 2], v_r: f64, tau: f64) ->
 /// which the 1D force σ₁ = σ_1 + σ_2 − c3 v_r first reaches zero: where a
 /// full-top pusher that can only push loses contact. Bisection on
 /// [0, tau_max]; None if σ₁ stays positive.
-pub fn retraction_loss_time_1d(m: &FiveElement, s0: [f64; 2], v_r: f64, tau_max: f64) -> Option<f64> {
+pub fn retraction_loss_time_1d(
+    m: &FiveElement,
+    s0: [f64; 2],
+    v_r: f64,
+    tau_max: f64,
+) -> Option<f64> {
     let f = |tau: f64| {
         let s = retract_branches_1d(m, s0, v_r, tau);
         s[0] + s[1] - m.c3 * v_r
@@ -343,9 +348,12 @@ pub fn stress_integral_1d(m: &FiveElement, v: f64, t_p: f64, t_h: f64) -> f64 {
 pub fn interpolate_2d(model: &FeModel<2>, u: &[f64], p: [f64; 2]) -> Option<[f64; 2]> {
     for e in model.mesh.element_iter() {
         let x = [0, 1, 2].map(|a| model.mesh.nodes[e[a]]);
-        let det = (x[1][0] - x[0][0]) * (x[2][1] - x[0][1]) - (x[2][0] - x[0][0]) * (x[1][1] - x[0][1]);
-        let l1 = ((p[0] - x[0][0]) * (x[2][1] - x[0][1]) - (x[2][0] - x[0][0]) * (p[1] - x[0][1])) / det;
-        let l2 = ((x[1][0] - x[0][0]) * (p[1] - x[0][1]) - (p[0] - x[0][0]) * (x[1][1] - x[0][1])) / det;
+        let det =
+            (x[1][0] - x[0][0]) * (x[2][1] - x[0][1]) - (x[2][0] - x[0][0]) * (x[1][1] - x[0][1]);
+        let l1 =
+            ((p[0] - x[0][0]) * (x[2][1] - x[0][1]) - (x[2][0] - x[0][0]) * (p[1] - x[0][1])) / det;
+        let l2 =
+            ((x[1][0] - x[0][0]) * (p[1] - x[0][1]) - (p[0] - x[0][0]) * (x[1][1] - x[0][1])) / det;
         let l = [1.0 - l1 - l2, l1, l2];
         if l.iter().all(|&w| w > -1e-9) {
             let mut r = [0.0; 2];
