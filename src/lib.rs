@@ -19,4 +19,5 @@ pub mod mesh;
 pub mod output;
 pub mod rheology;
 pub mod scene;
+pub mod shm;
 pub mod trial;

@@ -109,6 +109,8 @@ enum Command {
         #[arg(long, default_value = "out/study")]
         out: PathBuf,
     },
+    /// Time the iceoryx2 command -> state latency (shared memory, 1 kHz stand-in loop).
+    ShmBench(rheograsp::shm::bench::ShmBenchArgs),
     /// Print speed figures of the reference trials.
     Bench {
         /// Trial file to time (default: the shipped sweets material 1 dual-moduli trial).
@@ -607,6 +609,7 @@ fn run(cli: Cli) -> Result<()> {
             Ok(())
         }
         Command::Scene { file, out } => cmd_scene(file, out),
+        Command::ShmBench(args) => Ok(rheograsp::shm::bench::run_cli(&args)?),
         Command::Study { file, out } => {
             let (summary, written) = rheograsp::trial::study::run_study_file(&file, &out)?;
             println!("{}", serde_json::to_string_pretty(&summary)?);
