@@ -4,6 +4,7 @@
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
+use iceoryx2::node::NodeView;
 use iceoryx2::prelude::*;
 use rheograsp::shm::*;
 
@@ -45,21 +46,90 @@ fn config_from_toml_and_bad_fields_named() {
     assert!(toml::from_str::<ShmConfig>("state_bufer = 8").is_err());
 
     let cases: Vec<(ShmConfig, &str)> = vec![
-        (ShmConfig { prefix: String::new(), ..Default::default() }, "prefix"),
-        (ShmConfig { prefix: "/abs".into(), ..Default::default() }, "prefix"),
-        (ShmConfig { prefix: "a//b".into(), ..Default::default() }, "prefix"),
-        (ShmConfig { node_name: String::new(), ..Default::default() }, "node_name"),
-        (ShmConfig { state_buffer: 0, ..Default::default() }, "state_buffer"),
-        (ShmConfig { state_buffer: 5000, ..Default::default() }, "state_buffer"),
-        (ShmConfig { state_history: 65, ..Default::default() }, "state_history"),
-        (ShmConfig { state_subscribers: 0, ..Default::default() }, "state_subscribers"),
-        (ShmConfig { event_listeners: 65, ..Default::default() }, "event_listeners"),
-        (ShmConfig { command_buffer: 0, ..Default::default() }, "command_buffer"),
-        (ShmConfig { command_publishers: 0, ..Default::default() }, "command_publishers"),
+        (
+            ShmConfig {
+                prefix: String::new(),
+                ..Default::default()
+            },
+            "prefix",
+        ),
+        (
+            ShmConfig {
+                prefix: "/abs".into(),
+                ..Default::default()
+            },
+            "prefix",
+        ),
+        (
+            ShmConfig {
+                prefix: "a//b".into(),
+                ..Default::default()
+            },
+            "prefix",
+        ),
+        (
+            ShmConfig {
+                node_name: String::new(),
+                ..Default::default()
+            },
+            "node_name",
+        ),
+        (
+            ShmConfig {
+                state_buffer: 0,
+                ..Default::default()
+            },
+            "state_buffer",
+        ),
+        (
+            ShmConfig {
+                state_buffer: 5000,
+                ..Default::default()
+            },
+            "state_buffer",
+        ),
+        (
+            ShmConfig {
+                state_history: 65,
+                ..Default::default()
+            },
+            "state_history",
+        ),
+        (
+            ShmConfig {
+                state_subscribers: 0,
+                ..Default::default()
+            },
+            "state_subscribers",
+        ),
+        (
+            ShmConfig {
+                event_listeners: 65,
+                ..Default::default()
+            },
+            "event_listeners",
+        ),
+        (
+            ShmConfig {
+                command_buffer: 0,
+                ..Default::default()
+            },
+            "command_buffer",
+        ),
+        (
+            ShmConfig {
+                command_publishers: 0,
+                ..Default::default()
+            },
+            "command_publishers",
+        ),
     ];
     for (c, field) in cases {
         let e = c.validate().expect_err(field);
-        assert!(matches!(e, ShmError::Config { field: f, .. } if f == field), "{e}");
+        assert!(
+            matches!(e, ShmError::Config { field: f, .. } if f == field),
+            "{e}"
+        );
         assert!(e.to_string().contains(field), "{e}");
     }
 }
@@ -92,8 +162,16 @@ fn layout_is_packed_and_sizes_follow_the_capacities() {
         ("max_effort", 32 * 8),
     ];
     for (layout, expected, size) in [
-        (state_layout(), &expected_state[..], std::mem::size_of::<StateSample>()),
-        (command_layout(), &expected_command[..], std::mem::size_of::<CommandSample>()),
+        (
+            state_layout(),
+            &expected_state[..],
+            std::mem::size_of::<StateSample>(),
+        ),
+        (
+            command_layout(),
+            &expected_command[..],
+            std::mem::size_of::<CommandSample>(),
+        ),
     ] {
         let mut offset = 0;
         assert_eq!(layout.len(), expected.len());
@@ -105,6 +183,18 @@ fn layout_is_packed_and_sizes_follow_the_capacities() {
     }
     assert_eq!(std::mem::size_of::<StateSample>(), STATE_SAMPLE_SIZE);
     assert_eq!(std::mem::size_of::<CommandSample>(), COMMAND_SAMPLE_SIZE);
+    // the names iceoryx2 matches across languages
+    // SAFETY: type_name only returns the attribute's string
+    unsafe {
+        assert_eq!(
+            <StateSample as ZeroCopySend>::type_name(),
+            "rheograsp::StateSample"
+        );
+        assert_eq!(
+            <CommandSample as ZeroCopySend>::type_name(),
+            "rheograsp::CommandSample"
+        );
+    }
 }
 
 #[test]
@@ -118,7 +208,10 @@ fn command_validation_reasons() {
     };
     assert_eq!(
         with(&|c| c.n_joints = 3),
-        CommandRejection::JointCount { got: 3, expected: 2 }
+        CommandRejection::JointCount {
+            got: 3,
+            expected: 2
+        }
     );
     assert_eq!(with(&|c| c.mode = 1), CommandRejection::Mode(1));
     assert!(matches!(
@@ -144,7 +237,10 @@ fn command_validation_reasons() {
     // NaN effort = URDF limit, zero effort is allowed
     c.max_effort[0] = 0.0;
     validate_command(&c, 2).unwrap();
-    let too_many = CommandSample { n_joints: 40, ..good };
+    let too_many = CommandSample {
+        n_joints: 40,
+        ..good
+    };
     assert!(matches!(
         validate_command(&too_many, 40),
         Err(CommandRejection::JointCount { got: 40, .. })
@@ -244,7 +340,8 @@ fn commands_are_checked_per_sender_and_counted() {
     a.send(&CommandSample::position(1, 0, &[0.1, 0.2])).unwrap();
     b.send(&CommandSample::position(1, 0, &[0.3, 0.4])).unwrap(); // own sequence
     a.send(&CommandSample::position(1, 0, &[9.0, 9.0])).unwrap(); // replay
-    a.send(&CommandSample::position(2, 0, &[f64::NAN, 0.0])).unwrap();
+    a.send(&CommandSample::position(2, 0, &[f64::NAN, 0.0]))
+        .unwrap();
     a.send(&CommandSample::position(3, 0, &[0.5])).unwrap(); // 1 joint
     a.send(&CommandSample::position(0, 0, &[0.0, 0.0])).unwrap(); // 0 never valid... from a
     a.send(&CommandSample::position(4, 0, &[0.5, 0.6])).unwrap();
@@ -259,13 +356,33 @@ fn commands_are_checked_per_sender_and_counted() {
     }
     assert_eq!(accepted, vec![(1, 0.1, 0.2), (1, 0.3, 0.4), (4, 0.5, 0.6)]);
     assert_eq!(rejected.len(), 4, "{rejected:?}");
-    assert_eq!(rejected[0], CommandRejection::SeqNotIncreasing { seq: 1, last: 1 });
-    assert!(matches!(rejected[1], CommandRejection::NonFiniteTarget { joint: 0, .. }));
-    assert_eq!(rejected[2], CommandRejection::JointCount { got: 1, expected: 2 });
-    assert_eq!(rejected[3], CommandRejection::SeqNotIncreasing { seq: 0, last: 1 });
+    assert_eq!(
+        rejected[0],
+        CommandRejection::SeqNotIncreasing { seq: 1, last: 1 }
+    );
+    assert!(matches!(
+        rejected[1],
+        CommandRejection::NonFiniteTarget { joint: 0, .. }
+    ));
+    assert_eq!(
+        rejected[2],
+        CommandRejection::JointCount {
+            got: 1,
+            expected: 2
+        }
+    );
+    assert_eq!(
+        rejected[3],
+        CommandRejection::SeqNotIncreasing { seq: 0, last: 1 }
+    );
     let n = node_side.rejections();
     assert_eq!(
-        (n.seq_not_increasing, n.non_finite_target, n.joint_count, n.total()),
+        (
+            n.seq_not_increasing,
+            n.non_finite_target,
+            n.joint_count,
+            n.total()
+        ),
         (2, 1, 1, 4)
     );
     assert_eq!(node_side.accepted(), 3);
@@ -336,7 +453,10 @@ fn restart_after_kill_9_works() {
         let sub = StateSubscriber::open(&c, "t_watch", 4, Duration::from_secs(20)).unwrap();
         let t = Instant::now();
         while sub.try_recv().unwrap().is_none() {
-            assert!(t.elapsed() < Duration::from_secs(20), "child never published");
+            assert!(
+                t.elapsed() < Duration::from_secs(20),
+                "child never published"
+            );
             let _ = sub.wait_event(Duration::from_millis(50));
         }
     }
@@ -344,7 +464,10 @@ fn restart_after_kill_9_works() {
     child.wait().unwrap();
     let t = Instant::now();
     while dead_nodes_of(pid) == 0 {
-        assert!(t.elapsed() < Duration::from_secs(5), "killed node not seen as dead");
+        assert!(
+            t.elapsed() < Duration::from_secs(5),
+            "killed node not seen as dead"
+        );
         std::thread::sleep(Duration::from_millis(20));
     }
     assert!(dead_nodes_of(pid) >= 4, "the child's 4 nodes left behind");

@@ -70,7 +70,11 @@ fn python_ctypes_layout_matches_rust() {
         .arg(repo().join("tests/python/iceoryx2_layout_dump.py"))
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     for (key, name, rust, size, align) in [
         (
@@ -214,7 +218,10 @@ fn serve_commands(
             assert!(status.success(), "python exited with {status}");
             break;
         }
-        assert!(start.elapsed() < Duration::from_secs(30), "python never finished");
+        assert!(
+            start.elapsed() < Duration::from_secs(30),
+            "python never finished"
+        );
         std::thread::sleep(Duration::from_millis(1));
     }
     (accepted, rejected, commands.rejections())
@@ -249,18 +256,50 @@ fn rust_receives_python_commands_and_rejects_bad_ones() {
     assert_eq!(b.max_effort[2], 0.0);
 
     assert_eq!(rejected.len(), 7, "{rejected:?}");
-    assert!(matches!(rejected[0], CommandRejection::NonFiniteTarget { joint: 0, value } if value.is_nan()));
+    assert!(
+        matches!(rejected[0], CommandRejection::NonFiniteTarget { joint: 0, value } if value.is_nan())
+    );
     assert_eq!(
         rejected[1],
-        CommandRejection::NonFiniteTarget { joint: 1, value: f64::INFINITY }
+        CommandRejection::NonFiniteTarget {
+            joint: 1,
+            value: f64::INFINITY
+        }
     );
-    assert_eq!(rejected[2], CommandRejection::JointCount { got: 2, expected: 3 });
-    assert_eq!(rejected[3], CommandRejection::JointCount { got: 40, expected: 3 });
-    assert_eq!(rejected[4], CommandRejection::Mode(7));
-    assert_eq!(rejected[5], CommandRejection::BadEffort { joint: 1, value: -1.0 });
-    assert_eq!(rejected[6], CommandRejection::SeqNotIncreasing { seq: 1, last: 1 });
     assert_eq!(
-        (counts.non_finite_target, counts.joint_count, counts.mode, counts.bad_effort, counts.seq_not_increasing),
+        rejected[2],
+        CommandRejection::JointCount {
+            got: 2,
+            expected: 3
+        }
+    );
+    assert_eq!(
+        rejected[3],
+        CommandRejection::JointCount {
+            got: 40,
+            expected: 3
+        }
+    );
+    assert_eq!(rejected[4], CommandRejection::Mode(7));
+    assert_eq!(
+        rejected[5],
+        CommandRejection::BadEffort {
+            joint: 1,
+            value: -1.0
+        }
+    );
+    assert_eq!(
+        rejected[6],
+        CommandRejection::SeqNotIncreasing { seq: 1, last: 1 }
+    );
+    assert_eq!(
+        (
+            counts.non_finite_target,
+            counts.joint_count,
+            counts.mode,
+            counts.bad_effort,
+            counts.seq_not_increasing
+        ),
         (2, 2, 1, 1, 1)
     );
 }
@@ -313,7 +352,10 @@ fn launch_subscriber_prints_samples_and_its_death_does_not_stop_the_publisher() 
         "launch_scripts/iceoryx2_subscriber.py",
         &["--prefix", &c.prefix, "--every", "1"],
     );
-    assert_eq!(read_line(&mut out), format!("subscribed to {}/state", c.prefix));
+    assert_eq!(
+        read_line(&mut out),
+        format!("subscribed to {}/state", c.prefix)
+    );
     let mut k = 0;
     let mut first = String::new();
     while first.is_empty() {
@@ -336,7 +378,12 @@ fn launch_subscriber_prints_samples_and_its_death_does_not_stop_the_publisher() 
     }
     println!("{first}");
     assert!(first.starts_with("seq        1 "), "{first}");
-    for part in ["q [+0.25000 -0.12500]", "contact yes", "|F|    5.000 N", "Fz   -2.500 N"] {
+    for part in [
+        "q [+0.25000 -0.12500]",
+        "contact yes",
+        "|F|    5.000 N",
+        "Fz   -2.500 N",
+    ] {
         assert!(first.contains(part), "{part:?} not in {first:?}");
     }
     child.kill().unwrap();

@@ -98,7 +98,12 @@ fn physics_loop(
     stop: Arc<AtomicBool>,
     ready: std::sync::mpsc::Sender<Result<(), String>>,
 ) -> Result<PhysicsStats, ShmError> {
-    let setup = (|| Ok((StatePublisher::new(&config)?, CommandSubscriber::new(&config, 2)?)))();
+    let setup = (|| -> Result<_, ShmError> {
+        Ok((
+            StatePublisher::new(&config)?,
+            CommandSubscriber::new(&config, 2)?,
+        ))
+    })();
     let (mut state, mut commands) = match setup {
         Ok(p) => {
             let _ = ready.send(Ok(()));
@@ -162,7 +167,10 @@ pub fn run(args: &ShmBenchArgs) -> Result<ShmBenchReport, ShmError> {
         return bad("--rate", format!("in 1..=100000 Hz, got {}", args.rate));
     }
     if args.nodes > MAX_NODES {
-        return bad("--nodes", format!("at most {MAX_NODES}, got {}", args.nodes));
+        return bad(
+            "--nodes",
+            format!("at most {MAX_NODES}, got {}", args.nodes),
+        );
     }
     if args.commands == 0 {
         return bad("--commands", "at least 1".into());

@@ -2,9 +2,9 @@
 
 use core::fmt;
 
+use iceoryx2::identifiers::UniquePublisherId;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
-use iceoryx2::identifiers::UniquePublisherId;
 
 use super::config::{ShmConfig, ShmError};
 use super::layout::{CommandSample, COMMAND_MODE_POSITION, MAX_JOINTS};
@@ -239,10 +239,9 @@ impl CommandSubscriber {
             }
             None => {
                 if command.seq == 0 {
-                    return Some(Err(self.reject(CommandRejection::SeqNotIncreasing {
-                        seq: 0,
-                        last: 0,
-                    })));
+                    return Some(Err(
+                        self.reject(CommandRejection::SeqNotIncreasing { seq: 0, last: 0 })
+                    ));
                 }
                 if self.senders.len() == MAX_TRACKED_SENDERS {
                     let oldest = (0..self.senders.len())

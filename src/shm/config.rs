@@ -112,11 +112,16 @@ impl ShmConfig {
         if p.is_empty() || p.len() > 200 || p.starts_with('/') || p.ends_with('/') {
             return bad(
                 "prefix",
-                &format!("non-empty, at most 200 characters, no leading or trailing '/', got {p:?}"),
+                &format!(
+                    "non-empty, at most 200 characters, no leading or trailing '/', got {p:?}"
+                ),
             );
         }
         if p.chars().any(|c| c.is_control() || c == '\0') || p.contains("//") {
-            return bad("prefix", &format!("printable, no empty path segment, got {p:?}"));
+            return bad(
+                "prefix",
+                &format!("printable, no empty path segment, got {p:?}"),
+            );
         }
         let n = &self.node_name;
         if n.is_empty() || n.len() > 128 || n.chars().any(|c| c.is_control()) {

@@ -34,3 +34,4 @@ pub use layout::{
     COMMAND_SAMPLE_SIZE, MAX_JOINTS, MAX_LINKS, MAX_NODES, STATE_FLAG_CONTACT, STATE_SAMPLE_SIZE,
 };
 pub use node::{cleanup_dead_nodes, CleanupReport};
+pub use state::StatePublisher;

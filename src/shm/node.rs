@@ -36,7 +36,9 @@ pub(crate) fn create_node(name: &str, service: &str) -> Result<Node<ipc::Service
 pub(crate) fn service_name(name: &str) -> Result<ServiceName, ShmError> {
     ServiceName::new(name).map_err(|e| ShmError::Config {
         field: "prefix",
-        expected: format!("a prefix that makes a valid iceoryx2 service name, got {name:?} ({e:?})"),
+        expected: format!(
+            "a prefix that makes a valid iceoryx2 service name, got {name:?} ({e:?})"
+        ),
     })
 }
 
