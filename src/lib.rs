@@ -21,5 +21,6 @@ pub mod output;
 pub mod rheology;
 pub mod scenario;
 pub mod scene;
+pub mod shm;
 pub mod trial;
 pub mod world;

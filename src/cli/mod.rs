@@ -47,6 +47,8 @@ enum Command {
     Study(study::StudyArgs),
     /// Print speed figures of the reference trials.
     Bench(bench::BenchArgs),
+    /// Time the iceoryx2 command -> state latency (shared memory, 1 kHz stand-in loop).
+    ShmBench(rheograsp::shm::bench::ShmBenchArgs),
 }
 
 /// Runs the parsed command.
@@ -60,6 +62,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Scene(a) => scene::run(a),
         Command::Study(a) => study::run(a),
         Command::Bench(a) => bench::run(a.resolve()?),
+        Command::ShmBench(a) => Ok(rheograsp::shm::bench::run_cli(&a)?),
     }
 }
 
