@@ -126,7 +126,7 @@ enum Factor {
     /// Full KKT matrix [K Aᵀ; A 0] by sparse LU (constraint rows that are
     /// not single prescribed dofs, or K_ff not positive definite).
     Kkt {
-        lu: SparseLu,
+        lu: Box<SparseLu>,
         /// Estimated heap bytes (the LU's own size is not exposed by faer:
         /// 16 bytes per assembled entry, times 8 for fill).
         bytes: usize,
@@ -465,7 +465,7 @@ impl ImplicitSolver {
         }
         let bytes = 16 * 8 * t.entries.len();
         Ok(Factor::Kkt {
-            lu: SparseLu::factor(&t)?,
+            lu: Box::new(SparseLu::factor(&t)?),
             bytes,
         })
     }
