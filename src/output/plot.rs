@@ -790,10 +790,9 @@ pub fn boundary_loops(triangles: &[[usize; 3]]) -> Vec<Vec<usize>> {
     while let Some((&start, _)) = adjacent.iter().find(|(_, nb)| !nb.is_empty()) {
         let mut path = vec![start];
         let mut at = start;
-        loop {
-            let Some(&next) = adjacent.get(&at).and_then(|nb| nb.first()) else {
-                break; // an open chain (only for a degenerate boundary)
-            };
+        // Stops at the start (a closed loop) or where the chain ends (an
+        // open chain, only for a degenerate boundary).
+        while let Some(&next) = adjacent.get(&at).and_then(|nb| nb.first()) {
             for (x, y) in [(at, next), (next, at)] {
                 if let Some(nb) = adjacent.get_mut(&x) {
                     nb.remove(&y);
