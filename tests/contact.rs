@@ -648,6 +648,7 @@ struct Energy2d {
 /// by Simpson's rule on 8 intervals); the dashpot c3 dissipates
 /// c3 ε̇ᵀ D̂ ε̇ h. κ is +1 for the steps up to the reported switch and −1
 /// after it.
+#[allow(clippy::needless_range_loop)]
 fn energy_2d(setup: &SceneSetup, r: &SceneResult) -> Energy2d {
     let model = &setup.model;
     let mesh = &model.mesh;
