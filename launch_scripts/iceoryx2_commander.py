@@ -75,7 +75,7 @@ def main() -> int:
     subscriber, listener = open_state(node, args.prefix, 16, args.timeout)
     service, publisher = open_command(node, args.prefix, args.timeout)
     deadline = time.monotonic() + args.timeout
-    while service.dynamic_config().number_of_subscribers() == 0:
+    while service.dynamic_config.number_of_subscribers == 0:
         if time.monotonic() > deadline:
             raise SystemExit(f"error: nobody subscribes to {args.prefix}/command")
         time.sleep(0.01)

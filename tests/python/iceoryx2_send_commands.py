@@ -21,7 +21,7 @@ node = L.make_node("rheograsp_py_send_commands")
 subscriber, listener = L.open_state(node, prefix, 16, 10.0)
 service, publisher = L.open_command(node, prefix, 10.0)
 deadline = time.monotonic() + 10.0
-while service.dynamic_config().number_of_subscribers() == 0:
+while service.dynamic_config.number_of_subscribers == 0:
     if time.monotonic() > deadline:
         sys.exit("nobody subscribes to the command service")
     time.sleep(0.01)
