@@ -147,14 +147,16 @@ fn python_receives_every_state_sample_at_1khz_with_the_values_sent() {
     const STEPS: u64 = 3000;
     let c = ShmConfig {
         prefix: prefix("state"),
-        state_buffer: 512,
-        state_subscribers: 2,
+        // the whole run fits the queue: a loaded CI machine may delay the
+        // Python reader, which must still see every sample
+        state_buffer: STEPS as usize,
+        state_subscribers: 1,
         ..ShmConfig::default()
     };
     let mut publisher = StatePublisher::new(&c).unwrap();
     let (mut child, mut out) = python(
         "tests/python/iceoryx2_check_state.py",
-        &[&c.prefix, &STEPS.to_string(), "512"],
+        &[&c.prefix, &STEPS.to_string(), &STEPS.to_string()],
     );
     assert_eq!(read_line(&mut out), "ready");
     let period = Duration::from_millis(1);

@@ -63,6 +63,6 @@ while time.monotonic() < deadline:
         if sample is None:
             break
         if sample.payload().contents.command_seq == 8:
-            print("acknowledged", flush=True)
+            print("acknowledged", file=sys.stderr, flush=True)
             sys.exit(0)
 sys.exit("state never carried command_seq 8")
