@@ -21,7 +21,7 @@ node = L.make_node("rheograsp_py_send_commands")
 subscriber, listener = L.open_state(node, prefix, 16, 10.0)
 service, publisher = L.open_command(node, prefix, 10.0)
 deadline = time.monotonic() + 10.0
-while service.dynamic_config().number_of_subscribers() == 0:
+while service.dynamic_config.number_of_subscribers == 0:
     if time.monotonic() > deadline:
         sys.exit("nobody subscribes to the command service")
     time.sleep(0.01)
@@ -63,6 +63,6 @@ while time.monotonic() < deadline:
         if sample is None:
             break
         if sample.payload().contents.command_seq == 8:
-            print("acknowledged", flush=True)
+            print("acknowledged", file=sys.stderr, flush=True)
             sys.exit(0)
 sys.exit("state never carried command_seq 8")
