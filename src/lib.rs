@@ -18,5 +18,6 @@ pub mod material;
 pub mod mesh;
 pub mod output;
 pub mod rheology;
+pub mod ros;
 pub mod scene;
 pub mod trial;
