@@ -115,7 +115,9 @@ fn read_bag(dir: &Path) -> ReadBag {
             _ => {}
         }
     }
-    let summary = mcap::Summary::read(&bytes).unwrap().expect("summary section");
+    let summary = mcap::Summary::read(&bytes)
+        .unwrap()
+        .expect("summary section");
     let mut channels = BTreeMap::new();
     for c in summary.channels.values() {
         let s = c.schema.as_ref().expect("every channel has a schema");
@@ -206,7 +208,14 @@ fn write_catalog(dir: &Path, options: BagOptions) -> Catalog {
         accelerations: vec![],
         time_from_start: Duration::from_nanos(123),
     };
-    c.put("/clock", Qos::clock(), t0, Clock { clock: Time::from_nanos(t0 as i64) });
+    c.put(
+        "/clock",
+        Qos::clock(),
+        t0,
+        Clock {
+            clock: Time::from_nanos(t0 as i64),
+        },
+    );
     c.put(
         "/time",
         q,
@@ -462,7 +471,12 @@ fn write_catalog(dir: &Path, options: BagOptions) -> Catalog {
         max_effort: 20.0,
     };
     c.put("/gripper_command", q, t0 + 11, cmd);
-    c.put("/gripper_goal", q, t0 + 11, GripperCommandGoal { command: cmd });
+    c.put(
+        "/gripper_goal",
+        q,
+        t0 + 11,
+        GripperCommandGoal { command: cmd },
+    );
     c.put(
         "/gripper_result",
         q,
@@ -589,7 +603,14 @@ fn write_catalog(dir: &Path, options: BagOptions) -> Catalog {
         },
     );
     // A second message on a topic, later.
-    c.put("/clock", Qos::clock(), t0 + 2_000_000_000, Clock { clock: Time::from_nanos(3_000_000_000) });
+    c.put(
+        "/clock",
+        Qos::clock(),
+        t0 + 2_000_000_000,
+        Clock {
+            clock: Time::from_nanos(3_000_000_000),
+        },
+    );
     c
 }
 
@@ -616,9 +637,9 @@ fn qos_names(q: &Qos) -> Value {
 fn expected_json(written: &[(String, String, u64, Value)], qos: &BTreeMap<String, Qos>) -> Value {
     let mut topics = serde_json::Map::new();
     for (topic, ty, _, _) in written {
-        let e = topics.entry(topic.clone()).or_insert_with(|| {
-            json!({"type": ty, "count": 0, "qos": qos_names(&qos[topic])})
-        });
+        let e = topics
+            .entry(topic.clone())
+            .or_insert_with(|| json!({"type": ty, "count": 0, "qos": qos_names(&qos[topic])}));
         e["count"] = json!(e["count"].as_u64().unwrap() + 1);
     }
     let start = written.iter().map(|w| w.2).min().unwrap();
@@ -645,7 +666,9 @@ fn check_with_rosbags(dir: &Path, expected: &Value) {
         if in_ci {
             panic!("CI=true but python3 with the PyPI package `rosbags` is not available (pip install rosbags)");
         }
-        eprintln!("skipping the rosbags check: python3 -c 'import rosbags' failed (pip install rosbags)");
+        eprintln!(
+            "skipping the rosbags check: python3 -c 'import rosbags' failed (pip install rosbags)"
+        );
         return;
     }
     let json_path = dir.with_extension("expected.json");
@@ -664,7 +687,10 @@ fn check_with_rosbags(dir: &Path, expected: &Value) {
         String::from_utf8_lossy(&out.stderr)
     );
     let summary: Value = serde_json::from_slice(&out.stdout).unwrap();
-    assert_eq!(summary["messages"], json!(expected["messages"].as_array().unwrap().len()));
+    assert_eq!(
+        summary["messages"],
+        json!(expected["messages"].as_array().unwrap().len())
+    );
     eprintln!("rosbags: {summary}");
 }
 
@@ -692,7 +718,10 @@ fn catalog_bag_reads_back_with_mcap_and_rosbags() {
             .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
             .collect();
         files.sort();
-        assert_eq!(files, vec!["metadata.yaml".to_string(), format!("{name}_0.mcap")]);
+        assert_eq!(
+            files,
+            vec!["metadata.yaml".to_string(), format!("{name}_0.mcap")]
+        );
         let leftovers: Vec<_> = std::fs::read_dir(tmp.path())
             .unwrap()
             .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
@@ -703,7 +732,11 @@ fn catalog_bag_reads_back_with_mcap_and_rosbags() {
         let read = read_bag(&dir);
         assert_eq!(read.profile, "ros2");
         assert_eq!(read.stats_count, written.len() as u64);
-        assert!(read.chunk_indexes > 1, "{name}: {} chunks", read.chunk_indexes);
+        assert!(
+            read.chunk_indexes > 1,
+            "{name}: {} chunks",
+            read.chunk_indexes
+        );
         // Every message, decoded with the Rust types, equals what was written.
         let mut got = read.messages.clone();
         let mut want = written.clone();
@@ -724,7 +757,10 @@ fn catalog_bag_reads_back_with_mcap_and_rosbags() {
             assert!(meta.contains_key("topic_type_hash"));
         }
         let joint_meta = &read.channels["/rheograsp/nodes"].4["offered_qos_profiles"];
-        assert!(joint_meta.contains("reliability: best_effort"), "{joint_meta}");
+        assert!(
+            joint_meta.contains("reliability: best_effort"),
+            "{joint_meta}"
+        );
         // The rosbag2 metadata record repeats metadata.yaml.
         assert_eq!(read.rosbag2_metadata["ROS_DISTRO"], "jazzy");
         let yaml = std::fs::read_to_string(dir.join("metadata.yaml")).unwrap();
@@ -733,7 +769,9 @@ fn catalog_bag_reads_back_with_mcap_and_rosbags() {
             .skip(1)
             .map(|l| format!("{}\n", l.strip_prefix("  ").unwrap()))
             .collect();
-        assert!(yaml.starts_with("rosbag2_bagfile_information:\n  version: 9\n  storage_identifier: mcap\n"));
+        assert!(yaml.starts_with(
+            "rosbag2_bagfile_information:\n  version: 9\n  storage_identifier: mcap\n"
+        ));
         assert_eq!(read.rosbag2_metadata["serialized_metadata"], inner);
         assert!(yaml.contains(&format!("  message_count: {}\n", written.len())));
         assert!(yaml.contains("  duration:\n    nanoseconds: 2000000000\n"));
@@ -767,13 +805,18 @@ fn unfinished_or_failing_bags_leave_nothing() {
         assert!(matches!(e, BagError::TopicName(_)), "{bad}: {e}");
     }
     bag.add_topic::<Clock>("/x", Qos::clock()).unwrap();
-    let e = bag.add_topic::<JointState>("/x", Qos::default()).unwrap_err();
+    let e = bag
+        .add_topic::<JointState>("/x", Qos::default())
+        .unwrap_err();
     assert!(e.to_string().contains("rosgraph_msgs/msg/Clock"), "{e}");
     // A topic handle of another bag is refused.
     let other_dir = tmp.path().join("other");
     let mut other = BagWriter::create(&other_dir).unwrap();
     let foreign = other.add_topic::<Clock>("/x", Qos::clock()).unwrap();
-    assert!(matches!(bag.write(&foreign, 0, &Clock::default()), Err(BagError::ForeignTopic(_))));
+    assert!(matches!(
+        bag.write(&foreign, 0, &Clock::default()),
+        Err(BagError::ForeignTopic(_))
+    ));
     // An empty bag is a valid bag.
     let path = bag.finish().unwrap();
     let read = read_bag(&path);
@@ -793,7 +836,15 @@ fn recorder_writes_every_topic_with_the_frame_values() {
     let tris2 = [[0, 1, 2], [0, 2, 3]];
     let edges = [(0, 1), (1, 2), (2, 3), (3, 0)];
     // Closing plane: x-z plane of the world, normal -y... use ex = x, ey = z.
-    let (pos, tris) = slab_surface(&p2, &tris2, &edges, [0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0], 0.01);
+    let (pos, tris) = slab_surface(
+        &p2,
+        &tris2,
+        &edges,
+        [0.0, 0.0, 0.0],
+        [1.0, 0.0, 0.0],
+        [0.0, 0.0, 1.0],
+        0.01,
+    );
     assert_eq!(pos.len(), 8);
     assert_eq!(tris.len(), 4 + 8);
     // The slab surface is closed and outward: its divergence-theorem volume
@@ -863,7 +914,11 @@ fn recorder_writes_every_topic_with_the_frame_values() {
         joints: &joints,
         transforms: &[],
     };
-    assert!(rec.record(&bad).unwrap_err().to_string().contains("time goes back"));
+    assert!(rec
+        .record(&bad)
+        .unwrap_err()
+        .to_string()
+        .contains("time goes back"));
     let bad_tri = [[0usize, 1, 99]];
     let bad = SimFrame {
         t: 1.0,
@@ -904,7 +959,10 @@ fn recorder_writes_every_topic_with_the_frame_values() {
         read.messages.iter().filter(|m| m.0 == topic).collect()
     };
     assert_eq!(on("/clock").len(), 5);
-    for (m, (t, f)) in on("/rheograsp/contact/finger_left").iter().zip(&expected_frames) {
+    for (m, (t, f)) in on("/rheograsp/contact/finger_left")
+        .iter()
+        .zip(&expected_frames)
+    {
         let stamp = (t * 1e9).round() as u64;
         assert_eq!(m.2, stamp);
         let w: WrenchStamped = serde_json::from_value(m.3.clone()).unwrap();
@@ -945,9 +1003,11 @@ fn recorder_writes_every_topic_with_the_frame_values() {
     let tf: TFMessage = serde_json::from_value(on("/tf")[2].3.clone()).unwrap();
     assert_eq!(tf.transforms[0].child_frame_id, "finger_left");
     assert!((tf.transforms[0].transform.translation.x - (-0.008)).abs() < 1e-15);
-    let sup: WrenchStamped = serde_json::from_value(on("/rheograsp/support_wrench")[0].3.clone()).unwrap();
+    let sup: WrenchStamped =
+        serde_json::from_value(on("/rheograsp/support_wrench")[0].3.clone()).unwrap();
     assert_eq!(sup.wrench.force.z, 0.05);
-    assert!(read.channels["/tf_static"].4["offered_qos_profiles"].contains("durability: transient_local"));
+    assert!(read.channels["/tf_static"].4["offered_qos_profiles"]
+        .contains("durability: transient_local"));
 
     // rosbags: what the Rust side read is what rosbags reads.
     let qos: BTreeMap<String, Qos> = read

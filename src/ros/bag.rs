@@ -19,9 +19,8 @@
 //! sibling folder that is renamed onto `<dir>` by [`BagWriter::finish`]; a
 //! writer dropped without `finish` (an error, a panic) removes it.
 //!
-//! Not written: `type_description_hash` (the RIHS01 hash of Jazzy's type
-//! descriptions) is left empty, which rosbag2 accepts (bags from Humble have
-//! none).
+//! Each topic carries its type's REP 2011 hash (`type_description_hash` in
+//! the metadata, `topic_type_hash` in the channel), as Jazzy records it.
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -161,14 +160,16 @@ impl Qos {
             Durability::Volatile => "volatile",
             Durability::TransientLocal => "transient_local",
         };
-        let dur = |d: QosDuration, pad: &str| format!("\n{pad}  sec: {}\n{pad}  nsec: {}", d.sec, d.nsec);
+        let inner = format!("{pad}  ");
+        let dur =
+            |d: QosDuration, pad: &str| format!("\n{pad}  sec: {}\n{pad}  nsec: {}", d.sec, d.nsec);
         let _ = write!(
             out,
             "{pad}- history: {history}\n{pad}  depth: {}\n{pad}  reliability: {reliability}\n{pad}  durability: {durability}\n{pad}  deadline:{}\n{pad}  lifespan:{}\n{pad}  liveliness: automatic\n{pad}  liveliness_lease_duration:{}\n{pad}  avoid_ros_namespace_conventions: {}\n",
             self.depth,
-            dur(self.deadline, &format!("{pad}  ")),
-            dur(self.lifespan, &format!("{pad}  ")),
-            dur(self.liveliness_lease_duration, &format!("{pad}  ")),
+            dur(self.deadline, inner.as_str()),
+            dur(self.lifespan, inner.as_str()),
+            dur(self.liveliness_lease_duration, inner.as_str()),
             self.avoid_ros_namespace_conventions
         );
     }
@@ -250,6 +251,7 @@ struct TopicEntry {
     name: String,
     type_name: &'static str,
     qos: Vec<Qos>,
+    type_hash: String,
     channel_id: u16,
     count: u64,
 }
@@ -412,8 +414,12 @@ impl BagWriter {
         };
         let qos = vec![qos];
         let mut meta = BTreeMap::new();
-        meta.insert("offered_qos_profiles".to_string(), qos_yaml(&qos, 0).trim_end().to_string());
-        meta.insert("topic_type_hash".to_string(), String::new());
+        meta.insert(
+            "offered_qos_profiles".to_string(),
+            qos_yaml(&qos, 0).trim_end().to_string(),
+        );
+        let type_hash = M::type_hash();
+        meta.insert("topic_type_hash".to_string(), type_hash.clone());
         let r = self
             .mcap
             .as_mut()
@@ -424,6 +430,7 @@ impl BagWriter {
             name: name.to_string(),
             type_name: M::TYPE_NAME,
             qos,
+            type_hash,
             channel_id,
             count: 0,
         });
@@ -485,7 +492,10 @@ impl BagWriter {
         let _ = writeln!(s, "{p}version: 9");
         let _ = writeln!(s, "{p}storage_identifier: mcap");
         let _ = writeln!(s, "{p}duration:\n{p}  nanoseconds: {duration}");
-        let _ = writeln!(s, "{p}starting_time:\n{p}  nanoseconds_since_epoch: {start}");
+        let _ = writeln!(
+            s,
+            "{p}starting_time:\n{p}  nanoseconds_since_epoch: {start}"
+        );
         let _ = writeln!(s, "{p}message_count: {count}");
         if self.topics.is_empty() {
             let _ = writeln!(s, "{p}topics_with_message_count: []");
@@ -499,14 +509,25 @@ impl BagWriter {
             let _ = writeln!(s, "{p}      serialization_format: cdr");
             let _ = writeln!(s, "{p}      offered_qos_profiles:");
             s.push_str(&qos_yaml(&t.qos, indent + 8));
-            let _ = writeln!(s, "{p}      type_description_hash: \"\"");
+            let _ = writeln!(
+                s,
+                "{p}      type_description_hash: {}",
+                yaml_str(&t.type_hash)
+            );
             let _ = writeln!(s, "{p}    message_count: {}", t.count);
         }
         let _ = writeln!(s, "{p}compression_format: {}", yaml_str(format));
         let _ = writeln!(s, "{p}compression_mode: {}", yaml_str(mode));
-        let _ = writeln!(s, "{p}relative_file_paths:\n{p}  - {}", yaml_str(&self.file_name));
+        let _ = writeln!(
+            s,
+            "{p}relative_file_paths:\n{p}  - {}",
+            yaml_str(&self.file_name)
+        );
         let _ = writeln!(s, "{p}files:\n{p}  - path: {}", yaml_str(&self.file_name));
-        let _ = writeln!(s, "{p}    starting_time:\n{p}      nanoseconds_since_epoch: {start}");
+        let _ = writeln!(
+            s,
+            "{p}    starting_time:\n{p}      nanoseconds_since_epoch: {start}"
+        );
         let _ = writeln!(s, "{p}    duration:\n{p}      nanoseconds: {duration}");
         let _ = writeln!(s, "{p}    message_count: {count}");
         let _ = writeln!(s, "{p}custom_data: {{}}");

@@ -25,46 +25,166 @@ use std::collections::{BTreeSet, HashSet};
 
 /// Verbatim interface files of ROS 2 Jazzy, keyed `pkg/kind/Name`.
 const FILES: &[(&str, &str)] = &[
-    ("action_msgs/msg/GoalInfo", include_str!("msg/defs/action_msgs/msg/GoalInfo.msg")),
-    ("action_msgs/msg/GoalStatus", include_str!("msg/defs/action_msgs/msg/GoalStatus.msg")),
-    ("action_msgs/msg/GoalStatusArray", include_str!("msg/defs/action_msgs/msg/GoalStatusArray.msg")),
-    ("builtin_interfaces/msg/Duration", include_str!("msg/defs/builtin_interfaces/msg/Duration.msg")),
-    ("builtin_interfaces/msg/Time", include_str!("msg/defs/builtin_interfaces/msg/Time.msg")),
-    ("control_msgs/action/FollowJointTrajectory", include_str!("msg/defs/control_msgs/action/FollowJointTrajectory.action")),
-    ("control_msgs/action/GripperCommand", include_str!("msg/defs/control_msgs/action/GripperCommand.action")),
-    ("control_msgs/msg/GripperCommand", include_str!("msg/defs/control_msgs/msg/GripperCommand.msg")),
-    ("control_msgs/msg/JointComponentTolerance", include_str!("msg/defs/control_msgs/msg/JointComponentTolerance.msg")),
-    ("control_msgs/msg/JointTolerance", include_str!("msg/defs/control_msgs/msg/JointTolerance.msg")),
-    ("diagnostic_msgs/msg/DiagnosticArray", include_str!("msg/defs/diagnostic_msgs/msg/DiagnosticArray.msg")),
-    ("diagnostic_msgs/msg/DiagnosticStatus", include_str!("msg/defs/diagnostic_msgs/msg/DiagnosticStatus.msg")),
-    ("diagnostic_msgs/msg/KeyValue", include_str!("msg/defs/diagnostic_msgs/msg/KeyValue.msg")),
-    ("geometry_msgs/msg/Point", include_str!("msg/defs/geometry_msgs/msg/Point.msg")),
-    ("geometry_msgs/msg/Pose", include_str!("msg/defs/geometry_msgs/msg/Pose.msg")),
-    ("geometry_msgs/msg/Quaternion", include_str!("msg/defs/geometry_msgs/msg/Quaternion.msg")),
-    ("geometry_msgs/msg/Transform", include_str!("msg/defs/geometry_msgs/msg/Transform.msg")),
-    ("geometry_msgs/msg/TransformStamped", include_str!("msg/defs/geometry_msgs/msg/TransformStamped.msg")),
-    ("geometry_msgs/msg/Twist", include_str!("msg/defs/geometry_msgs/msg/Twist.msg")),
-    ("geometry_msgs/msg/Vector3", include_str!("msg/defs/geometry_msgs/msg/Vector3.msg")),
-    ("geometry_msgs/msg/Wrench", include_str!("msg/defs/geometry_msgs/msg/Wrench.msg")),
-    ("geometry_msgs/msg/WrenchStamped", include_str!("msg/defs/geometry_msgs/msg/WrenchStamped.msg")),
-    ("rosgraph_msgs/msg/Clock", include_str!("msg/defs/rosgraph_msgs/msg/Clock.msg")),
-    ("sensor_msgs/msg/CompressedImage", include_str!("msg/defs/sensor_msgs/msg/CompressedImage.msg")),
-    ("sensor_msgs/msg/JointState", include_str!("msg/defs/sensor_msgs/msg/JointState.msg")),
-    ("sensor_msgs/msg/PointCloud2", include_str!("msg/defs/sensor_msgs/msg/PointCloud2.msg")),
-    ("sensor_msgs/msg/PointField", include_str!("msg/defs/sensor_msgs/msg/PointField.msg")),
-    ("std_msgs/msg/ColorRGBA", include_str!("msg/defs/std_msgs/msg/ColorRGBA.msg")),
-    ("std_msgs/msg/Header", include_str!("msg/defs/std_msgs/msg/Header.msg")),
-    ("std_msgs/msg/String", include_str!("msg/defs/std_msgs/msg/String.msg")),
-    ("std_srvs/srv/Trigger", include_str!("msg/defs/std_srvs/srv/Trigger.srv")),
-    ("tf2_msgs/msg/TFMessage", include_str!("msg/defs/tf2_msgs/msg/TFMessage.msg")),
-    ("trajectory_msgs/msg/JointTrajectory", include_str!("msg/defs/trajectory_msgs/msg/JointTrajectory.msg")),
-    ("trajectory_msgs/msg/JointTrajectoryPoint", include_str!("msg/defs/trajectory_msgs/msg/JointTrajectoryPoint.msg")),
-    ("trajectory_msgs/msg/MultiDOFJointTrajectory", include_str!("msg/defs/trajectory_msgs/msg/MultiDOFJointTrajectory.msg")),
-    ("trajectory_msgs/msg/MultiDOFJointTrajectoryPoint", include_str!("msg/defs/trajectory_msgs/msg/MultiDOFJointTrajectoryPoint.msg")),
-    ("unique_identifier_msgs/msg/UUID", include_str!("msg/defs/unique_identifier_msgs/msg/UUID.msg")),
-    ("visualization_msgs/msg/Marker", include_str!("msg/defs/visualization_msgs/msg/Marker.msg")),
-    ("visualization_msgs/msg/MeshFile", include_str!("msg/defs/visualization_msgs/msg/MeshFile.msg")),
-    ("visualization_msgs/msg/UVCoordinate", include_str!("msg/defs/visualization_msgs/msg/UVCoordinate.msg")),
+    (
+        "action_msgs/msg/GoalInfo",
+        include_str!("msg/defs/action_msgs/msg/GoalInfo.msg"),
+    ),
+    (
+        "action_msgs/msg/GoalStatus",
+        include_str!("msg/defs/action_msgs/msg/GoalStatus.msg"),
+    ),
+    (
+        "action_msgs/msg/GoalStatusArray",
+        include_str!("msg/defs/action_msgs/msg/GoalStatusArray.msg"),
+    ),
+    (
+        "builtin_interfaces/msg/Duration",
+        include_str!("msg/defs/builtin_interfaces/msg/Duration.msg"),
+    ),
+    (
+        "builtin_interfaces/msg/Time",
+        include_str!("msg/defs/builtin_interfaces/msg/Time.msg"),
+    ),
+    (
+        "control_msgs/action/FollowJointTrajectory",
+        include_str!("msg/defs/control_msgs/action/FollowJointTrajectory.action"),
+    ),
+    (
+        "control_msgs/action/GripperCommand",
+        include_str!("msg/defs/control_msgs/action/GripperCommand.action"),
+    ),
+    (
+        "control_msgs/msg/GripperCommand",
+        include_str!("msg/defs/control_msgs/msg/GripperCommand.msg"),
+    ),
+    (
+        "control_msgs/msg/JointComponentTolerance",
+        include_str!("msg/defs/control_msgs/msg/JointComponentTolerance.msg"),
+    ),
+    (
+        "control_msgs/msg/JointTolerance",
+        include_str!("msg/defs/control_msgs/msg/JointTolerance.msg"),
+    ),
+    (
+        "diagnostic_msgs/msg/DiagnosticArray",
+        include_str!("msg/defs/diagnostic_msgs/msg/DiagnosticArray.msg"),
+    ),
+    (
+        "diagnostic_msgs/msg/DiagnosticStatus",
+        include_str!("msg/defs/diagnostic_msgs/msg/DiagnosticStatus.msg"),
+    ),
+    (
+        "diagnostic_msgs/msg/KeyValue",
+        include_str!("msg/defs/diagnostic_msgs/msg/KeyValue.msg"),
+    ),
+    (
+        "geometry_msgs/msg/Point",
+        include_str!("msg/defs/geometry_msgs/msg/Point.msg"),
+    ),
+    (
+        "geometry_msgs/msg/Pose",
+        include_str!("msg/defs/geometry_msgs/msg/Pose.msg"),
+    ),
+    (
+        "geometry_msgs/msg/Quaternion",
+        include_str!("msg/defs/geometry_msgs/msg/Quaternion.msg"),
+    ),
+    (
+        "geometry_msgs/msg/Transform",
+        include_str!("msg/defs/geometry_msgs/msg/Transform.msg"),
+    ),
+    (
+        "geometry_msgs/msg/TransformStamped",
+        include_str!("msg/defs/geometry_msgs/msg/TransformStamped.msg"),
+    ),
+    (
+        "geometry_msgs/msg/Twist",
+        include_str!("msg/defs/geometry_msgs/msg/Twist.msg"),
+    ),
+    (
+        "geometry_msgs/msg/Vector3",
+        include_str!("msg/defs/geometry_msgs/msg/Vector3.msg"),
+    ),
+    (
+        "geometry_msgs/msg/Wrench",
+        include_str!("msg/defs/geometry_msgs/msg/Wrench.msg"),
+    ),
+    (
+        "geometry_msgs/msg/WrenchStamped",
+        include_str!("msg/defs/geometry_msgs/msg/WrenchStamped.msg"),
+    ),
+    (
+        "rosgraph_msgs/msg/Clock",
+        include_str!("msg/defs/rosgraph_msgs/msg/Clock.msg"),
+    ),
+    (
+        "sensor_msgs/msg/CompressedImage",
+        include_str!("msg/defs/sensor_msgs/msg/CompressedImage.msg"),
+    ),
+    (
+        "sensor_msgs/msg/JointState",
+        include_str!("msg/defs/sensor_msgs/msg/JointState.msg"),
+    ),
+    (
+        "sensor_msgs/msg/PointCloud2",
+        include_str!("msg/defs/sensor_msgs/msg/PointCloud2.msg"),
+    ),
+    (
+        "sensor_msgs/msg/PointField",
+        include_str!("msg/defs/sensor_msgs/msg/PointField.msg"),
+    ),
+    (
+        "std_msgs/msg/ColorRGBA",
+        include_str!("msg/defs/std_msgs/msg/ColorRGBA.msg"),
+    ),
+    (
+        "std_msgs/msg/Header",
+        include_str!("msg/defs/std_msgs/msg/Header.msg"),
+    ),
+    (
+        "std_msgs/msg/String",
+        include_str!("msg/defs/std_msgs/msg/String.msg"),
+    ),
+    (
+        "std_srvs/srv/Trigger",
+        include_str!("msg/defs/std_srvs/srv/Trigger.srv"),
+    ),
+    (
+        "tf2_msgs/msg/TFMessage",
+        include_str!("msg/defs/tf2_msgs/msg/TFMessage.msg"),
+    ),
+    (
+        "trajectory_msgs/msg/JointTrajectory",
+        include_str!("msg/defs/trajectory_msgs/msg/JointTrajectory.msg"),
+    ),
+    (
+        "trajectory_msgs/msg/JointTrajectoryPoint",
+        include_str!("msg/defs/trajectory_msgs/msg/JointTrajectoryPoint.msg"),
+    ),
+    (
+        "trajectory_msgs/msg/MultiDOFJointTrajectory",
+        include_str!("msg/defs/trajectory_msgs/msg/MultiDOFJointTrajectory.msg"),
+    ),
+    (
+        "trajectory_msgs/msg/MultiDOFJointTrajectoryPoint",
+        include_str!("msg/defs/trajectory_msgs/msg/MultiDOFJointTrajectoryPoint.msg"),
+    ),
+    (
+        "unique_identifier_msgs/msg/UUID",
+        include_str!("msg/defs/unique_identifier_msgs/msg/UUID.msg"),
+    ),
+    (
+        "visualization_msgs/msg/Marker",
+        include_str!("msg/defs/visualization_msgs/msg/Marker.msg"),
+    ),
+    (
+        "visualization_msgs/msg/MeshFile",
+        include_str!("msg/defs/visualization_msgs/msg/MeshFile.msg"),
+    ),
+    (
+        "visualization_msgs/msg/UVCoordinate",
+        include_str!("msg/defs/visualization_msgs/msg/UVCoordinate.msg"),
+    ),
 ];
 
 /// Primitive field types of `.msg` files (rosbag2's list).

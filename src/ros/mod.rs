@@ -17,6 +17,7 @@ pub mod bag;
 pub mod definition;
 pub mod msg;
 pub mod record;
+pub mod type_hash;
 
 use serde::de::DeserializeOwned;
 use serde::Serialize;
@@ -46,17 +47,29 @@ pub trait RosMessage: Serialize + DeserializeOwned {
         definition::definition(Self::TYPE_NAME)
             .expect("every RosMessage has its definition embedded (checked by tests/ros_msgs.rs)")
     }
+
+    /// The REP 2011 type hash `RIHS01_…` Jazzy's rmw announces and rosbag2
+    /// stores (see [`type_hash`]).
+    fn type_hash() -> String {
+        type_hash::type_hash(Self::TYPE_NAME)
+            .expect("every RosMessage has a parsable definition (checked by tests/ros_msgs.rs)")
+    }
 }
 
 /// Errors of CDR encoding and decoding.
 #[derive(Debug, thiserror::Error)]
 pub enum CdrError {
     /// The payload is shorter than the 4-byte encapsulation header.
-    #[error("{type_name}: CDR payload of {len} bytes is shorter than the 4-byte encapsulation header")]
+    #[error(
+        "{type_name}: CDR payload of {len} bytes is shorter than the 4-byte encapsulation header"
+    )]
     TooShort { type_name: &'static str, len: usize },
     /// The encapsulation header names a representation other than plain CDR.
     #[error("{type_name}: unsupported CDR representation identifier {id:02x?} (expected 00 00 CDR_BE or 00 01 CDR_LE)")]
-    Representation { type_name: &'static str, id: [u8; 2] },
+    Representation {
+        type_name: &'static str,
+        id: [u8; 2],
+    },
     /// The body does not decode as the message type.
     #[error("{type_name}: CDR body does not decode: {source}")]
     Decode {

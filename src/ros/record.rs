@@ -23,7 +23,9 @@ use std::path::{Path, PathBuf};
 
 use super::bag::{BagError, BagOptions, BagWriter, Qos, Topic};
 use super::msg::builtin_interfaces::Time;
-use super::msg::geometry_msgs::{Point, Pose, Quaternion, Transform, TransformStamped, Vector3, Wrench, WrenchStamped};
+use super::msg::geometry_msgs::{
+    Point, Pose, Quaternion, Transform, TransformStamped, Vector3, Wrench, WrenchStamped,
+};
 use super::msg::rosgraph_msgs::Clock;
 use super::msg::sensor_msgs::{JointState, PointCloud2, PointField};
 use super::msg::std_msgs::{ColorRGBA, Header};
@@ -220,7 +222,13 @@ pub struct BagRecorder {
 pub fn topic_token(name: &str) -> String {
     let mut s: String = name
         .chars()
-        .map(|c| if c.is_ascii_alphanumeric() || c == '_' { c } else { '_' })
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '_' {
+                c
+            } else {
+                '_'
+            }
+        })
         .collect();
     while s.contains("__") {
         s = s.replace("__", "_");
@@ -264,8 +272,14 @@ impl BagRecorder {
     }
 
     /// Writes fixed frames once on `/tf_static` (transient local), at `t`.
-    pub fn write_static_transforms(&mut self, t: f64, transforms: &[FramePose]) -> Result<(), RecordError> {
-        let topic = self.bag.add_topic::<TFMessage>("/tf_static", Qos::transient_local())?;
+    pub fn write_static_transforms(
+        &mut self,
+        t: f64,
+        transforms: &[FramePose],
+    ) -> Result<(), RecordError> {
+        let topic = self
+            .bag
+            .add_topic::<TFMessage>("/tf_static", Qos::transient_local())?;
         let ns = self.stamp_ns(t);
         let msg = self.tf_message(ns, transforms);
         self.bag.write(&topic, ns, &msg)?;
@@ -303,15 +317,31 @@ impl BagRecorder {
         }
         let n = f.node_positions.len();
         if !f.node_contact.is_empty() && f.node_contact.len() != n {
-            return bad(format!("{} contact flags for {n} nodes", f.node_contact.len()));
+            return bad(format!(
+                "{} contact flags for {n} nodes",
+                f.node_contact.len()
+            ));
         }
-        if let Some(tri) = f.surface_triangles.iter().find(|t| t.iter().any(|&i| i >= n)) {
-            return bad(format!("surface triangle {tri:?} indexes past the {n} nodes"));
+        if let Some(tri) = f
+            .surface_triangles
+            .iter()
+            .find(|t| t.iter().any(|&i| i >= n))
+        {
+            return bad(format!(
+                "surface triangle {tri:?} indexes past the {n} nodes"
+            ));
         }
         let j = f.joints;
-        for (what, len) in [("position", j.position.len()), ("velocity", j.velocity.len()), ("effort", j.effort.len())] {
+        for (what, len) in [
+            ("position", j.position.len()),
+            ("velocity", j.velocity.len()),
+            ("effort", j.effort.len()),
+        ] {
             if len != 0 && len != j.names.len() {
-                return bad(format!("{len} joint {what} values for {} joint names", j.names.len()));
+                return bad(format!(
+                    "{len} joint {what} values for {} joint names",
+                    j.names.len()
+                ));
             }
         }
         Ok(())
@@ -325,9 +355,13 @@ impl BagRecorder {
         self.check(f)?;
         let ns = self.stamp_ns(f.t);
         let world = self.options.world_frame.clone();
-        self.bag.write(&self.clock.clone(), ns, &Clock {
-            clock: Time::from_nanos(ns as i64),
-        })?;
+        self.bag.write(
+            &self.clock.clone(),
+            ns,
+            &Clock {
+                clock: Time::from_nanos(ns as i64),
+            },
+        )?;
         let js = JointState {
             header: self.header(ns, ""),
             name: f.joints.names.clone(),
@@ -345,7 +379,9 @@ impl BagRecorder {
                 Some(t) => t.clone(),
                 None => {
                     let name = format!("/rheograsp/contact/{}", topic_token(&w.link));
-                    let t = self.bag.add_topic::<WrenchStamped>(&name, Qos::default_profile())?;
+                    let t = self
+                        .bag
+                        .add_topic::<WrenchStamped>(&name, Qos::default_profile())?;
                     self.contacts.insert(w.link.clone(), t.clone());
                     t
                 }
@@ -420,7 +456,9 @@ pub fn slab_surface(
     let mut pos = Vec::with_capacity(2 * np);
     for side in [h, -h] {
         for p in positions_2d {
-            pos.push(std::array::from_fn(|k| origin[k] + p[0] * ex[k] + p[1] * ey[k] + side * n[k]));
+            pos.push(std::array::from_fn(|k| {
+                origin[k] + p[0] * ex[k] + p[1] * ey[k] + side * n[k]
+            }));
         }
     }
     let mut tris = Vec::with_capacity(2 * triangles_2d.len() + 2 * boundary_edges.len());

@@ -21,7 +21,9 @@ fn split_nanos(ns: i64) -> (i32, u32) {
 }
 
 /// builtin_interfaces/msg/Time: a point in ROS time.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[derive(
+    Clone, Copy, Debug, Default, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize,
+)]
 pub struct Time {
     /// Seconds (s), any i32.
     pub sec: i32,
@@ -59,7 +61,9 @@ impl From<Time> for ros2_client::builtin_interfaces::Time {
 }
 
 /// builtin_interfaces/msg/Duration: a span of ROS time.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[derive(
+    Clone, Copy, Debug, Default, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize,
+)]
 pub struct Duration {
     /// Seconds (s), any i32.
     pub sec: i32,

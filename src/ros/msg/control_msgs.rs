@@ -32,7 +32,12 @@ ros_interface!(GripperCommand, "control_msgs", "msg", "GripperCommand");
 pub struct GripperCommandGoal {
     pub command: GripperCommand,
 }
-ros_interface!(GripperCommandGoal, "control_msgs", "action", "GripperCommand_Goal");
+ros_interface!(
+    GripperCommandGoal,
+    "control_msgs",
+    "action",
+    "GripperCommand_Goal"
+);
 
 /// control_msgs/action/GripperCommand result.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -46,7 +51,12 @@ pub struct GripperCommandResult {
     /// True iff the position reached the commanded set point.
     pub reached_goal: bool,
 }
-ros_interface!(GripperCommandResult, "control_msgs", "action", "GripperCommand_Result");
+ros_interface!(
+    GripperCommandResult,
+    "control_msgs",
+    "action",
+    "GripperCommand_Result"
+);
 
 /// control_msgs/action/GripperCommand feedback (same fields as the result).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -56,7 +66,12 @@ pub struct GripperCommandFeedback {
     pub stalled: bool,
     pub reached_goal: bool,
 }
-ros_interface!(GripperCommandFeedback, "control_msgs", "action", "GripperCommand_Feedback");
+ros_interface!(
+    GripperCommandFeedback,
+    "control_msgs",
+    "action",
+    "GripperCommand_Feedback"
+);
 
 /// The ros2-client action type name of control_msgs/action/GripperCommand.
 pub fn gripper_command_action_type_name() -> ros2_client::ActionTypeName {
@@ -86,7 +101,12 @@ pub struct JointComponentTolerance {
     pub velocity: f64,
     pub acceleration: f64,
 }
-ros_interface!(JointComponentTolerance, "control_msgs", "msg", "JointComponentTolerance");
+ros_interface!(
+    JointComponentTolerance,
+    "control_msgs",
+    "msg",
+    "JointComponentTolerance"
+);
 
 impl JointComponentTolerance {
     pub const X_AXIS: u16 = 1;

@@ -23,7 +23,12 @@ pub struct DiagnosticStatus {
     pub hardware_id: String,
     pub values: Vec<KeyValue>,
 }
-ros_interface!(DiagnosticStatus, "diagnostic_msgs", "msg", "DiagnosticStatus");
+ros_interface!(
+    DiagnosticStatus,
+    "diagnostic_msgs",
+    "msg",
+    "DiagnosticStatus"
+);
 
 impl DiagnosticStatus {
     pub const OK: u8 = 0;

@@ -25,7 +25,12 @@ pub struct JointTrajectoryPoint {
     pub effort: Vec<f64>,
     pub time_from_start: Duration,
 }
-ros_interface!(JointTrajectoryPoint, "trajectory_msgs", "msg", "JointTrajectoryPoint");
+ros_interface!(
+    JointTrajectoryPoint,
+    "trajectory_msgs",
+    "msg",
+    "JointTrajectoryPoint"
+);
 
 /// trajectory_msgs/msg/MultiDOFJointTrajectory.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -34,7 +39,12 @@ pub struct MultiDOFJointTrajectory {
     pub joint_names: Vec<String>,
     pub points: Vec<MultiDOFJointTrajectoryPoint>,
 }
-ros_interface!(MultiDOFJointTrajectory, "trajectory_msgs", "msg", "MultiDOFJointTrajectory");
+ros_interface!(
+    MultiDOFJointTrajectory,
+    "trajectory_msgs",
+    "msg",
+    "MultiDOFJointTrajectory"
+);
 
 /// trajectory_msgs/msg/MultiDOFJointTrajectoryPoint.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]

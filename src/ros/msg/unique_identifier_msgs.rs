@@ -6,7 +6,9 @@ use crate::ros::ros_interface;
 
 /// unique_identifier_msgs/msg/UUID: 16 bytes, a fixed array (no length on
 /// the wire).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[derive(
+    Clone, Copy, Debug, Default, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize,
+)]
 pub struct UUID {
     pub uuid: [u8; 16],
 }
