@@ -20,6 +20,7 @@ pub mod mesh;
 pub mod output;
 pub mod rheology;
 pub mod scenario;
+pub mod ros;
 pub mod scene;
 pub mod shm;
 pub mod trial;
