@@ -4,7 +4,7 @@
 
 use rheograsp::scenario::study::{
     displacement_sweep, force_sweep, push_and_roll, slab_3d, sweets1_protocol, sweets1_slab,
-    PushRollSpec, SweepSpec,
+    PushRollContact, PushRollSpec, SweepSpec,
 };
 use rheograsp::fem::{
     ConstraintSet, FeModel, ImplicitSolver, ModelOptions, State, StrainMeasure, Trajectory,
@@ -197,7 +197,10 @@ fn cauchy_green_sweeps() {
 /// disc grows.
 #[test]
 fn push_and_roll_area() {
-    let spec = PushRollSpec::default();
+    let spec = PushRollSpec {
+        contact: PushRollContact::Kinematic,
+        ..PushRollSpec::default()
+    };
     let mut ratios = Vec::new();
     let mut maxes = Vec::new();
     for s in [

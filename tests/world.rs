@@ -243,3 +243,40 @@ fn the_same_scene_in_2d_and_as_a_3d_slab_in_plane_strain_agree_within_2_percent(
         assert!((a - b).abs() / peak2 < 0.02, "at t = {t} s: {a} vs {b}");
     }
 }
+
+/// Push-and-roll by contact (thesis 3.2.3, Fig. 3.6), the shipped study
+/// files: a plate above and the floor below, both sticking-contact
+/// instruments, roll the disc; after the plate lifts off and the disc
+/// recovers, Green and co-rotational keep the area within 2 %, Cauchy grows
+/// by more than 2 % (the spurious expansion of linear strain under
+/// rotation).
+#[test]
+fn push_and_roll_by_contact_keeps_the_area_only_with_nonlinear_strain() {
+    let mut final_ratio = std::collections::HashMap::new();
+    for strain in ["cauchy", "green", "corotational"] {
+        let file = root().join(format!("config/trials3d/push-and-roll-{strain}.toml"));
+        let dir = tempfile::tempdir().unwrap();
+        let (s, _) = rheograsp::trial::study::run_study_file(&file, dir.path()).unwrap();
+        let f = |k: &str| s[k].as_f64().unwrap();
+        println!(
+            "push-and-roll by contact, {strain}: plate travel {:.3} m, disc turned {:.1} deg (mean element rotation at the end of rolling), area ratio pushed {:.4}, rolled {:.4}, max {:.4}, final {:.4}",
+            f("roll_distance"),
+            f("rotation_rolled").to_degrees(),
+            f("area_pushed") / f("area_initial"),
+            f("area_rolled") / f("area_initial"),
+            f("area_ratio_max"),
+            f("area_ratio_final"),
+        );
+        assert_eq!(s["contact"], "instruments");
+        assert!(
+            f("rotation_rolled").abs() > 0.25,
+            "{strain}: the disc should roll (turned {} rad)",
+            f("rotation_rolled")
+        );
+        final_ratio.insert(strain, f("area_ratio_final"));
+    }
+    assert!(final_ratio["cauchy"] > 1.02, "Cauchy: {}", final_ratio["cauchy"]);
+    for s in ["green", "corotational"] {
+        assert!((final_ratio[s] - 1.0).abs() < 0.02, "{s}: {}", final_ratio[s]);
+    }
+}

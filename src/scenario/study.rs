@@ -134,6 +134,25 @@ pub struct PushRollSpec {
     pub max_area_fraction: f64,
     /// Time step (s), > 0. Default 0.02.
     pub dt: f64,
+    /// How the instrument and the floor hold the disc. Default
+    /// [`PushRollContact::Instruments`].
+    pub contact: PushRollContact,
+}
+
+/// Contact of the push-and-roll study.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum PushRollContact {
+    /// A flat plate above (moving down, then sideways, then lifted off) and
+    /// a flat floor below, both rigid instruments with sticking contact
+    /// (onset by signed area, loss when the contact force turns adhesive):
+    /// the disc really rolls between them (thesis Fig. 3.6).
+    #[default]
+    Instruments,
+    /// The boundary arcs within `contact_half_angle_deg` of the top are
+    /// prescribed to follow the instrument and those of the bottom are fixed
+    /// (the set chosen once in the reference configuration).
+    Kinematic,
 }
 
 impl Default for PushRollSpec {
@@ -151,6 +170,7 @@ impl Default for PushRollSpec {
             segments: 48,
             max_area_fraction: 1.0 / 150.0,
             dt: 0.02,
+            contact: PushRollContact::Instruments,
         }
     }
 }
@@ -261,6 +281,9 @@ pub fn push_and_roll(
         ..ModelOptions::default()
     };
     let model = FeModel::new(mesh, vec![spec.material], vec![spec.density], opts)?;
+    if spec.contact == PushRollContact::Instruments {
+        return push_and_roll_by_contact(strain, spec, model);
+    }
     let centre = Vector2::new(0.0, r);
     let cos_a = spec.contact_half_angle_deg.to_radians().cos();
     let mut driven = Vec::new();
@@ -336,6 +359,134 @@ pub fn push_and_roll(
         driven_nodes: driven,
         floor_nodes: floor,
         steps,
+    })
+}
+
+/// Push and roll by contact ([`PushRollContact::Instruments`]): the plate
+/// (a 6R × 0.2R box) starts with its lower face on the top of the disc,
+/// moves down `speed · t_push`, sideways (−x) `speed · t_roll`, and is then
+/// released (its contacts dropped, [`World::set_active`]); the floor (a static 6R × 0.2R box) has its upper
+/// face at y = 0. κ switches when the plate has lost every contact (Eq.
+/// 4.5). `driven_nodes` / `floor_nodes` of the result are the nodes in
+/// contact with the plate / floor at the end of rolling.
+fn push_and_roll_by_contact(
+    strain: StrainMeasure,
+    spec: &PushRollSpec,
+    model: FeModel<2>,
+) -> Result<PushRollResult, StudyError> {
+    use crate::contact::instrument::{Instrument, Path, ShapeKind, ShapeSpec, Waypoint};
+    let r = spec.radius;
+    let (v, tp, tr) = (spec.speed, spec.t_push, spec.t_roll);
+    let plate_h = 0.2 * r;
+    let shape = ShapeSpec {
+        shape: ShapeKind::Box,
+        width: Some(6.0 * r),
+        height: Some(plate_h),
+        radius: None,
+        length: None,
+        points: None,
+        segments: 48,
+    };
+    let wp = |t: f64, x: f64, y: f64| Waypoint { t, x, y, angle: 0.0 };
+    let y0 = 2.0 * r + 0.5 * plate_h;
+    let y1 = y0 - v * tp;
+    let plate_path = Path::new(
+        "plate",
+        vec![wp(0.0, 0.0, y0), wp(tp, 0.0, y1), wp(tp + tr, -v * tr, y1)],
+    )
+    .map_err(|e| StudyError::Option {
+        field: "t_roll",
+        message: e.to_string(),
+    })?;
+    let ierr = |e: crate::contact::InstrumentError| StudyError::Option {
+        field: "radius",
+        message: e.to_string(),
+    };
+    let plate = Instrument::new("plate", shape.clone(), plate_path, Some(true), false)
+        .map_err(ierr)?;
+    let floor = Instrument::new(
+        "floor",
+        shape,
+        Path::fixed(0.0, -0.5 * plate_h, 0.0),
+        Some(false),
+        false,
+    )
+    .map_err(ierr)?;
+    let t_end = tp + tr + spec.t_recover;
+    let params = crate::scenario::scene::SceneParams {
+        duration: t_end,
+        dt: Some(spec.dt),
+        dt_min: spec.dt,
+        fix_bottom: false,
+        switching: true,
+        kappa_rule: crate::contact::kappa::KappaRule::AllLost,
+        release_force: 0.0,
+        max_iterations: 30,
+        sample_interval: spec.dt,
+        extra_instants: vec![tp, tp + tr],
+        remesh: Default::default(),
+    };
+    let instruments = [plate, floor];
+    let mut world = crate::scenario::scene::scene_world(&model, &instruments, &[], &params);
+    let mut clock = crate::scenario::scene::scene_clock(&model, &instruments, &params);
+    let area0 = model.deformed_measure(&world.state().u);
+    let mut history = vec![[0.0, area0, 0.0, 0.0]];
+    let mut shapes = vec![("initial".to_string(), 0.0, world.positions())];
+    let mut area_max = area0;
+    let (mut area_pushed, mut area_rolled, mut rotation_rolled) = (area0, area0, 0.0);
+    let (mut driven, mut floor_nodes) = (Vec::new(), Vec::new());
+    while !clock.done(world.time()) {
+        let plan = clock.plan(world.time());
+        let out = world.step(
+            plan.h,
+            &StepInputs {
+                t_end: plan.lands_on,
+                ..StepInputs::default()
+            },
+        )?;
+        let a = model.deformed_measure(&world.state().u);
+        area_max = area_max.max(a);
+        let f = out.wrenches[0].force;
+        history.push([out.t, a, f.x, f.y]);
+        clock.advance(&plan);
+        if let Some(te) = plan.lands_on {
+            if (te - tp).abs() < 1e-12 {
+                area_pushed = a;
+                shapes.push(("pushed".into(), te, world.positions()));
+            }
+            if (te - (tp + tr)).abs() < 1e-12 {
+                area_rolled = a;
+                rotation_rolled = mean_rotation(&model, &world.state().u);
+                shapes.push(("rolled".into(), te, world.positions()));
+                for c in world.contacts() {
+                    if c.instrument == 0 {
+                        driven.push(c.node);
+                    } else {
+                        floor_nodes.push(c.node);
+                    }
+                }
+                // release (thesis: the instrument is released after rolling)
+                world.set_active(0, false);
+            }
+        }
+    }
+    let area_final = model.deformed_measure(&world.state().u);
+    shapes.push(("final".into(), world.time(), world.positions()));
+    Ok(PushRollResult {
+        strain,
+        area_initial: area0,
+        area_pushed,
+        area_rolled,
+        area_final,
+        area_ratio_final: area_final / area0,
+        area_ratio_max: area_max / area0,
+        rotation_rolled,
+        steps: world.steps(),
+        history,
+        shapes,
+        mesh: model.mesh.clone(),
+        driven_nodes: driven,
+        floor_nodes,
     })
 }
 

@@ -47,6 +47,9 @@ pub struct StudyScene {
     pub segments: Option<usize>,
     pub max_area_fraction: Option<f64>,
     pub dt: Option<f64>,
+    /// Push-and-roll: "instruments" (default: plate and floor with sticking
+    /// contact) or "kinematic" (prescribed boundary arcs).
+    pub contact: Option<crate::scenario::study::PushRollContact>,
     pub size: Option<f64>,
     pub divisions: Option<usize>,
     pub t_load: Option<f64>,
@@ -115,6 +118,7 @@ pub fn run_study_file(path: &Path, out: &Path) -> Result<(Value, Vec<PathBuf>), 
                 segments: s.segments.unwrap_or(d.segments),
                 max_area_fraction: s.max_area_fraction.unwrap_or(d.max_area_fraction),
                 dt: s.dt.unwrap_or(d.dt),
+                contact: s.contact.unwrap_or(d.contact),
             };
             let strain = s.strain.unwrap_or_default();
             let r = push_and_roll(strain, &spec).map_err(|e| perr(&file, e))?;
@@ -146,7 +150,9 @@ pub fn run_study_file(path: &Path, out: &Path) -> Result<(Value, Vec<PathBuf>), 
             json!({
                 "name": study.name, "description": study.description, "kind": "push-and-roll",
                 "strain": strain, "material": material,
-                "kinematic_contact": true,
+                "contact": spec.contact,
+                "kinematic_contact": spec.contact == crate::scenario::study::PushRollContact::Kinematic,
+                "t_roll": spec.t_roll, "roll_distance": spec.speed * spec.t_roll,
                 "area_initial": r.area_initial, "area_pushed": r.area_pushed,
                 "area_rolled": r.area_rolled, "area_final": r.area_final,
                 "area_ratio_final": r.area_ratio_final, "area_ratio_max": r.area_ratio_max,

@@ -213,6 +213,7 @@ where
     superpose: Option<Superposition>,
     kappa: KappaState,
     remeshed: Vec<bool>,
+    active: Vec<bool>,
     onset: Vec<Option<f64>>,
     loss: Vec<Option<f64>>,
     prev_counts: Vec<usize>,
@@ -266,6 +267,7 @@ where
                 switches: 0,
             },
             remeshed: vec![false; ni],
+            active: vec![true; ni],
             onset: vec![None; ni],
             loss: vec![None; ni],
             prev_counts: vec![0; ni],
@@ -371,6 +373,23 @@ where
         }
         self.f_ext = f_ext;
         Ok(())
+    }
+
+    /// Releases (false) or re-engages (true) instrument `i`: a released
+    /// instrument drops its contacts at once (the thesis's "released") and
+    /// touches nothing until re-engaged.
+    pub fn set_active(&mut self, i: usize, active: bool) {
+        if i >= self.active.len() {
+            return;
+        }
+        self.active[i] = active;
+        if !active {
+            let before = self.contacts.len();
+            self.contacts.retain(|c| c.instrument != i);
+            if self.contacts.len() != before {
+                self.cons_valid = false;
+            }
+        }
     }
 
     /// Returns instrument `i` to its scripted path.
@@ -622,6 +641,9 @@ where
             let mut new_contacts = Vec::new();
             let mut remesh_for: Option<usize> = None;
             for (ii, inst) in self.instruments.iter().enumerate() {
+                if !self.active[ii] {
+                    continue;
+                }
                 let pose = &pose1[ii];
                 let (bl, bh) = inst.aabb(pose);
                 for (node, x) in pos.iter().enumerate() {
