@@ -464,8 +464,8 @@ fn cmd_scene(file: PathBuf, out: PathBuf) -> Result<()> {
 }
 
 fn bench_fem3d() -> Result<()> {
-    use rheograsp::scenario::study::bench_3d_slab;
     use rheograsp::fem::StrainMeasure;
+    use rheograsp::scenario::study::bench_3d_slab;
     println!("3D sweets material 1 slab, full protocol (250.93 s simulated), one thread:");
     println!(
         "{:>14} {:>6} {:>7} {:>7} {:>10} {:>12} {:>12} {:>14}",
@@ -534,6 +534,11 @@ fn bench_contact() -> Result<()> {
     println!(
         "  Fig. 4.5 semicircle, {} nodes: {:.2} s simulated in {:.3} s wall = {:.0}x real time",
         b.fig45_nodes, b.fig45_simulated, b.fig45_wall, b.fig45_realtime_factor
+    );
+    println!(
+        "  Fig. 4.5 World::step during the hold ({} nodes in contact, no contact changes): {:.1} us",
+        b.world_step_contacts,
+        b.world_step_wall * 1e6
     );
     println!(
         "  Fig. 4.9 remeshing step: {:.3} ms ({} -> {} nodes)",

@@ -2,15 +2,15 @@
 //! strain, Cauchy vs Green sweeps, 3D mesh convergence, push-and-roll.
 //! Figures are printed (`cargo test --release --test fem3d -- --nocapture`).
 
-use rheograsp::scenario::study::{
-    displacement_sweep, force_sweep, push_and_roll, slab_3d, sweets1_protocol, sweets1_slab,
-    PushRollContact, PushRollSpec, SweepSpec,
-};
 use rheograsp::fem::{
     ConstraintSet, FeModel, ImplicitSolver, ModelOptions, State, StrainMeasure, Trajectory,
 };
 use rheograsp::material::{FiveElement, MaterialPresets};
 use rheograsp::mesh::structured::{rectangle, DiagonalPattern};
+use rheograsp::scenario::study::{
+    displacement_sweep, force_sweep, push_and_roll, slab_3d, sweets1_protocol, sweets1_slab,
+    PushRollContact, PushRollSpec, SweepSpec,
+};
 use rheograsp::trial::protocol::{run_protocol, IntegratorSettings};
 
 fn sweets1() -> FiveElement {

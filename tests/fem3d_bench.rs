@@ -2,8 +2,8 @@
 //! on demand: `cargo test --release --test fem3d_bench -- --ignored --nocapture`.
 //! It asserts the speed targets of the issue (one core, release build).
 
-use rheograsp::scenario::study::bench_3d_slab;
 use rheograsp::fem::StrainMeasure;
+use rheograsp::scenario::study::bench_3d_slab;
 
 #[test]
 #[ignore]

@@ -332,7 +332,11 @@ fn shipped_runs_agree_with_the_regression_record() {
     let only = std::env::var("REGRESSION_ONLY").ok();
     let mut failures = Vec::new();
     let cases = case_list();
-    assert!(cases.len() >= 40, "expected every shipped file, got {}", cases.len());
+    assert!(
+        cases.len() >= 40,
+        "expected every shipped file, got {}",
+        cases.len()
+    );
     for (name, path) in &cases {
         if only.as_ref().is_some_and(|o| !name.contains(o.as_str())) {
             continue;
@@ -347,8 +351,7 @@ fn shipped_runs_agree_with_the_regression_record() {
             continue;
         }
         let want: Value = serde_json::from_str(
-            &std::fs::read_to_string(&file)
-                .unwrap_or_else(|e| panic!("{}: {e}", file.display())),
+            &std::fs::read_to_string(&file).unwrap_or_else(|e| panic!("{}: {e}", file.display())),
         )
         .unwrap();
         let mut diffs = Vec::new();
@@ -362,8 +365,16 @@ fn shipped_runs_agree_with_the_regression_record() {
             for d in diffs.iter().take(8) {
                 println!("  {d}");
             }
-            failures.push(format!("{name}: {} differences, first: {}", diffs.len(), diffs[0]));
+            failures.push(format!(
+                "{name}: {} differences, first: {}",
+                diffs.len(),
+                diffs[0]
+            ));
         }
     }
-    assert!(failures.is_empty(), "regression failures:\n{}", failures.join("\n"));
+    assert!(
+        failures.is_empty(),
+        "regression failures:\n{}",
+        failures.join("\n")
+    );
 }

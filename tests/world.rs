@@ -55,7 +55,12 @@ where
             clock.set_h_max(cap);
         }
         clock.advance(&plan);
-        forces.push(out.wrenches.iter().flat_map(|w| w.force.iter().copied()).collect());
+        forces.push(
+            out.wrenches
+                .iter()
+                .flat_map(|w| w.force.iter().copied())
+                .collect(),
+        );
     }
     (forces, world.state().u.clone())
 }
@@ -69,39 +74,51 @@ fn max_rel_diff(a: &[f64], b: &[f64]) -> f64 {
 
 #[test]
 fn poses_set_from_outside_reproduce_the_scripted_run_2d() {
-    let setup =
-        rheograsp::scene::load_scene(&root().join("config/scenes/fig4-7-circle-two-instruments.toml"))
-            .unwrap();
+    let setup = rheograsp::scene::load_scene(
+        &root().join("config/scenes/fig4-7-circle-two-instruments.toml"),
+    )
+    .unwrap();
     let p = scene_params(&setup);
-    let scripted =
-        run_contact_scene(&setup.model, &setup.instruments, &[], &p, |_| {}).unwrap();
+    let scripted = run_contact_scene(&setup.model, &setup.instruments, &[], &p, |_| {}).unwrap();
     let (forces, u) = drive_from_outside(&setup.model, &setup.instruments, &p);
     assert_eq!(forces.len(), scripted.steps);
     let d = max_rel_diff(&u, &scripted.final_state.u);
-    println!("2D: {} steps, final displacement max rel. difference {d:e}", forces.len());
+    println!(
+        "2D: {} steps, final displacement max rel. difference {d:e}",
+        forces.len()
+    );
     assert!(d < 1e-9, "final displacements differ by {d:e}");
-    assert!(scripted.onset.iter().all(|o| o.is_some()), "both instruments touch");
+    assert!(
+        scripted.onset.iter().all(|o| o.is_some()),
+        "both instruments touch"
+    );
 }
 
 #[test]
 fn poses_set_from_outside_reproduce_the_scripted_run_3d() {
     let setup = load_scene3d(&root().join("config/scenes3d/ball-press-slab.toml")).unwrap();
     let p = scene3d_params(&setup);
-    let scripted =
-        run_contact_scene(&setup.model, &setup.instruments, &[], &p, |_| {}).unwrap();
+    let scripted = run_contact_scene(&setup.model, &setup.instruments, &[], &p, |_| {}).unwrap();
     let (forces, u) = drive_from_outside(&setup.model, &setup.instruments, &p);
     assert_eq!(forces.len(), scripted.steps);
     let d = max_rel_diff(&u, &scripted.final_state.u);
-    println!("3D: {} steps, final displacement max rel. difference {d:e}", forces.len());
+    println!(
+        "3D: {} steps, final displacement max rel. difference {d:e}",
+        forces.len()
+    );
     assert!(d < 1e-9, "final displacements differ by {d:e}");
-    assert!(scripted.onset.iter().any(|o| o.is_some()), "the ball touches");
+    assert!(
+        scripted.onset.iter().any(|o| o.is_some()),
+        "the ball touches"
+    );
 }
 
 #[test]
 fn a_world_moved_to_another_thread_gives_the_same_result() {
-    let setup =
-        rheograsp::scene::load_scene(&root().join("config/scenes/fig4-5-semicircle-switching.toml"))
-            .unwrap();
+    let setup = rheograsp::scene::load_scene(
+        &root().join("config/scenes/fig4-5-semicircle-switching.toml"),
+    )
+    .unwrap();
     let p = scene_params(&setup);
     let run = |mut world: World<2>, mut clock: rheograsp::world::Clock| {
         let mut f = Vec::new();
@@ -127,7 +144,9 @@ fn a_world_moved_to_another_thread_gives_the_same_result() {
     );
     let world = scene_world(&setup.model, &setup.instruments, &[], &p);
     let clock = scene_clock(&setup.model, &setup.instruments, &p);
-    let there = std::thread::spawn(move || run(world, clock)).join().unwrap();
+    let there = std::thread::spawn(move || run(world, clock))
+        .join()
+        .unwrap();
     assert!(here.0.iter().any(|&f| f.abs() > 1e-3), "the pusher pushes");
     assert_eq!(here.0, there.0, "forces differ between threads");
     assert_eq!(here.1, there.1, "displacements differ between threads");
@@ -219,12 +238,11 @@ fn the_same_scene_in_2d_and_as_a_3d_slab_in_plane_strain_agree_within_2_percent(
         f3.push((out.t, -out.wrenches[0].force.z));
     }
     // 2D samples every 0.05 s land on the steps (dt = 0.05)
-    let f2: Vec<(f64, f64)> = r2
-        .t
-        .iter()
-        .zip(&r2.instrument_forces)
-        .map(|(&t, f)| (t, -f[0][1]))
-        .collect();
+    let f2: Vec<(f64, f64)> =
+        r2.t.iter()
+            .zip(&r2.instrument_forces)
+            .map(|(&t, f)| (t, -f[0][1]))
+            .collect();
     let peak2 = f2.iter().map(|x| x.1).fold(0.0, f64::max);
     let peak3 = f3.iter().map(|x| x.1).fold(0.0, f64::max);
     let at = |v: &[(f64, f64)], t: f64| {
@@ -275,8 +293,61 @@ fn push_and_roll_by_contact_keeps_the_area_only_with_nonlinear_strain() {
         );
         final_ratio.insert(strain, f("area_ratio_final"));
     }
-    assert!(final_ratio["cauchy"] > 1.02, "Cauchy: {}", final_ratio["cauchy"]);
+    assert!(
+        final_ratio["cauchy"] > 1.02,
+        "Cauchy: {}",
+        final_ratio["cauchy"]
+    );
     for s in ["green", "corotational"] {
-        assert!((final_ratio[s] - 1.0).abs() < 0.02, "{s}: {}", final_ratio[s]);
+        assert!(
+            (final_ratio[s] - 1.0).abs() < 0.02,
+            "{s}: {}",
+            final_ratio[s]
+        );
     }
+}
+
+/// Every shipped 2D scene's pushers (instruments above the object whose
+/// path first moves down) start centred over the object (the object frame's
+/// x-centre) and touching its top, unless the description states a gap.
+#[test]
+fn shipped_scene_pushers_start_centred_and_touching() {
+    let mut checked = 0;
+    for e in std::fs::read_dir(root().join("config/scenes")).unwrap() {
+        let path = e.unwrap().path();
+        let setup = rheograsp::scene::load_scene(&path).unwrap();
+        let desc = setup
+            .config
+            .as_ref()
+            .map(|c| c.description.clone())
+            .unwrap_or_default();
+        let (lo, hi) = setup.model.mesh.bounding_box();
+        let xc = 0.5 * (lo.x + hi.x);
+        for inst in &setup.instruments {
+            let p0 = inst.scripted_pose(0.0);
+            let p1 = inst.scripted_pose(inst.kinks().get(1).copied().unwrap_or(0.0));
+            if !(p1.p_WI.y < p0.p_WI.y && p0.p_WI.y > hi.y) {
+                continue; // not a pusher from above
+            }
+            let (bl, _) = inst.aabb(&p0);
+            let name = path.file_name().unwrap().to_string_lossy().to_string();
+            assert!(
+                (p0.p_WI.x - xc).abs() < 1e-9 + 1e-6 * (hi.x - lo.x),
+                "{name}: pusher '{}' at x = {} but the object is centred at x = {xc}",
+                inst.name,
+                p0.p_WI.x
+            );
+            if !desc.contains("gap") {
+                assert!(
+                    (bl.y - hi.y).abs() < 1e-9,
+                    "{name}: pusher '{}' starts at y = {} but the object's top is at {}",
+                    inst.name,
+                    bl.y,
+                    hi.y
+                );
+            }
+            checked += 1;
+        }
+    }
+    assert!(checked >= 6, "checked only {checked} pushers");
 }

@@ -39,10 +39,10 @@ use std::time::Instant;
 
 use rapier3d_f64::prelude::*;
 
-use crate::scenario::study::{peak_rss_kib, sweets1_protocol, SWEETS1_MASS, SWEETS1_SIZE};
 use crate::material::MaterialPresets;
 use crate::mesh::box3d::box_tets;
 use crate::mesh::signed_measure;
+use crate::scenario::study::{peak_rss_kib, sweets1_protocol, SWEETS1_MASS, SWEETS1_SIZE};
 
 /// Options of [`rapier_slab_benchmark_with`].
 #[derive(Debug, Clone, PartialEq)]

@@ -21,10 +21,10 @@ pub mod geometry;
 pub mod instrument;
 pub mod kappa;
 pub mod law;
-pub mod motion;
-pub mod shape;
 pub mod layers;
+pub mod motion;
 pub mod remesh;
+pub mod shape;
 
 pub use instrument::{
     Instrument, InstrumentError, Path, PathSpec, Pose, ShapeKind, ShapeSpec, Waypoint,

@@ -4,12 +4,12 @@
 //! the [`Clock`] with the events end of push, release (the pusher group is
 //! removed and κ = −1, Eq. 2.31) and end, plus extra snapshot instants.
 
+use crate::contact::kappa::KappaControl;
 use crate::fem::{FeModel, State, Trajectory};
 use crate::material::Kappa;
 use crate::trial::protocol::{IntegratorKind, IntegratorSettings, ProtocolSpec, PushMode};
 use crate::world::clock::{lerp, tau_cap, Clock, Sampler};
 use crate::world::{ContactSettings, Dim, DimOps, StepInputs, World, WorldError};
-use crate::contact::kappa::KappaControl;
 use nalgebra::SVector;
 
 /// Failure while running a protocol.
@@ -132,8 +132,7 @@ where
     Dim<D>: DimOps<D>,
 {
     let vert = D - 1;
-    let (mut world, bottom, pushed, top_center_node) =
-        protocol_world(model, protocol, integrator)?;
+    let (mut world, bottom, pushed, top_center_node) = protocol_world(model, protocol, integrator)?;
     let g_bottom = world.group("bottom").expect("bottom group");
     let g_pusher = world.group("pusher").expect("pusher group");
     let t_rel = protocol.t_release();
@@ -175,7 +174,11 @@ where
                 ..StepInputs::default()
             },
         )?;
-        let b = out.group_forces.get(g_bottom).map(|v| v[vert]).unwrap_or(0.0);
+        let b = out
+            .group_forces
+            .get(g_bottom)
+            .map(|v| v[vert])
+            .unwrap_or(0.0);
         let p = out
             .group_forces
             .get(g_pusher)

@@ -10,9 +10,7 @@ use crate::contact::shape::ContactShape;
 use crate::fem::{FeModel, State};
 use crate::material::Kappa;
 use crate::world::clock::{tau_cap, Clock, Sampler};
-use crate::world::{
-    ContactSettings, Dim, DimOps, InstrumentOf, StepInputs, World, WorldError,
-};
+use crate::world::{ContactSettings, Dim, DimOps, InstrumentOf, StepInputs, World, WorldError};
 use nalgebra::SVector;
 use std::time::Instant;
 

@@ -13,16 +13,18 @@
 
 #![allow(clippy::needless_range_loop)]
 
+use crate::contact::kappa::KappaControl;
 use crate::fem::{FeModel, ModelError, ModelOptions, StrainMeasure, Trajectory};
 use crate::material::{FiveElement, Kappa, MaterialPresets, PlaneMode};
-use crate::scenario::protocol::{run_protocol, ProtocolError};
-use crate::trial::protocol::{IntegratorSettings, ProtocolSpec, PushMode};
-use crate::world::{Clock, ContactSettings, Dim, DimOps, StepInputs, StepOutput, World, WorldError};
-use crate::contact::kappa::KappaControl;
 use crate::mesh::box3d::box_tets;
 use crate::mesh::polygon::{mesh_polygon, Outline, PolygonMeshOptions};
 use crate::mesh::structured::{rectangle, DiagonalPattern};
 use crate::mesh::{Mesh, MeshError};
+use crate::scenario::protocol::{run_protocol, ProtocolError};
+use crate::trial::protocol::{IntegratorSettings, ProtocolSpec, PushMode};
+use crate::world::{
+    Clock, ContactSettings, Dim, DimOps, StepInputs, StepOutput, World, WorldError,
+};
 use nalgebra::{SVector, Vector2};
 use std::time::Instant;
 
@@ -315,8 +317,16 @@ pub fn push_and_roll(
     }
     let (v, tp, tr) = (spec.speed, spec.t_push, spec.t_roll);
     for &n in &driven {
-        world.prescribe(n * 2, Trajectory::ramp_hold(0.0, -v, tp, tp + tr), "instrument");
-        world.prescribe(n * 2 + 1, Trajectory::ramp_hold(0.0, -v, 0.0, tp), "instrument");
+        world.prescribe(
+            n * 2,
+            Trajectory::ramp_hold(0.0, -v, tp, tp + tr),
+            "instrument",
+        );
+        world.prescribe(
+            n * 2 + 1,
+            Trajectory::ramp_hold(0.0, -v, 0.0, tp),
+            "instrument",
+        );
     }
     let g_tool = world.group("instrument").expect("instrument group");
     let area0 = model.deformed_measure(&world.state().u);
@@ -327,7 +337,11 @@ pub fn push_and_roll(
     let mut record = |w: &World<2>, out: &StepOutput<2>| {
         let a = model.deformed_measure(&w.state().u);
         area_max = area_max.max(a);
-        let ft = out.group_forces.get(g_tool).cloned().unwrap_or(vec![0.0, 0.0]);
+        let ft = out
+            .group_forces
+            .get(g_tool)
+            .cloned()
+            .unwrap_or(vec![0.0, 0.0]);
         history.push([w.time(), a, ft[0], ft[1]]);
         steps += 1;
     };
@@ -387,7 +401,12 @@ fn push_and_roll_by_contact(
         points: None,
         segments: 48,
     };
-    let wp = |t: f64, x: f64, y: f64| Waypoint { t, x, y, angle: 0.0 };
+    let wp = |t: f64, x: f64, y: f64| Waypoint {
+        t,
+        x,
+        y,
+        angle: 0.0,
+    };
     let y0 = 2.0 * r + 0.5 * plate_h;
     let y1 = y0 - v * tp;
     let plate_path = Path::new(
@@ -402,8 +421,8 @@ fn push_and_roll_by_contact(
         field: "radius",
         message: e.to_string(),
     };
-    let plate = Instrument::new("plate", shape.clone(), plate_path, Some(true), false)
-        .map_err(ierr)?;
+    let plate =
+        Instrument::new("plate", shape.clone(), plate_path, Some(true), false).map_err(ierr)?;
     let floor = Instrument::new(
         "floor",
         shape,

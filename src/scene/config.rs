@@ -78,7 +78,10 @@ fn default_iter() -> usize {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct OutlineConfig {
-    /// "semicircle" (flat side on y = 0, centre at the origin) or "circle".
+    /// "semicircle" (flat side on y = 0, x ∈ [−r, r]: the centre of the
+    /// flat side at the origin of the object frame) or "circle" (centre
+    /// `center`, default [0, r]: resting on y = 0 at x = 0). Outline
+    /// coordinates given as `object.outline` are used as written.
     pub kind: OutlineKind,
     /// Radius (m), > 0.
     pub radius: f64,
@@ -507,7 +510,15 @@ pub fn resolve_scene(
                             return Err(fe("outline.segments", format!("must be >= 8, got {}", g.segments)));
                         }
                         match g.kind {
-                            OutlineKind::Semicircle => Outline::semicircle(g.radius, g.segments),
+                            // object frame: flat side on y = 0, centre of the
+                            // flat side at the origin (as documented)
+                            OutlineKind::Semicircle => Outline::semicircle(g.radius, g.segments)
+                                .map(|mut o| {
+                                    for p in &mut o.points {
+                                        p.x -= g.radius;
+                                    }
+                                    o
+                                }),
                             OutlineKind::Circle => {
                                 let c = g.center.unwrap_or([0.0, g.radius]);
                                 Outline::circle(Vector2::new(c[0], c[1]), g.radius, g.segments)

@@ -229,6 +229,11 @@ pub struct ContactBench {
     pub remesh_wall: f64,
     pub remesh_nodes_before: usize,
     pub remesh_nodes_after: usize,
+    /// Fig. 4.5 scene: mean wall time (s) of one `World::step` during the
+    /// hold (t = 5 → 7 s, contacts held, no contact changes) and the number
+    /// of nodes in contact then.
+    pub world_step_wall: f64,
+    pub world_step_contacts: usize,
 }
 
 /// Runs the shipped Fig. 4.5 (switching) and Fig. 4.9 scenes from
@@ -237,6 +242,7 @@ pub fn contact_benchmark(scene_dir: &Path) -> Result<ContactBench, SceneError> {
     let a = run_scene_file(&scene_dir.join("fig4-5-semicircle-switching.toml"))?;
     let b = run_scene_file(&scene_dir.join("fig4-9-narrow-remesh.toml"))?;
     let ev = b.result.remeshes.first();
+    let (world_step_wall, world_step_contacts) = hold_step_timing(&a.setup)?;
     Ok(ContactBench {
         fig45_nodes: a.setup.model.mesh.n_nodes(),
         fig45_simulated: a.setup.settings.duration,
@@ -245,5 +251,42 @@ pub fn contact_benchmark(scene_dir: &Path) -> Result<ContactBench, SceneError> {
         remesh_wall: ev.map(|e| e.wall_time).unwrap_or(f64::NAN),
         remesh_nodes_before: ev.map(|e| e.nodes_before).unwrap_or(0),
         remesh_nodes_after: ev.map(|e| e.nodes_after).unwrap_or(0),
+        world_step_wall,
+        world_step_contacts,
     })
+}
+
+/// Steps the scene's world to t = 5 s, then times the steps to 7 s.
+fn hold_step_timing(setup: &SceneSetup) -> Result<(f64, usize), SceneError> {
+    use crate::scenario::scene::{scene_clock, scene_world};
+    use crate::world::StepInputs;
+    let p = super::run::scene_params(setup);
+    let mut world = scene_world(&setup.model, &setup.instruments, &setup.interface_pairs, &p);
+    let mut clock = scene_clock(&setup.model, &setup.instruments, &p);
+    let err = |source| SceneError::Run {
+        file: setup.file.clone(),
+        source,
+    };
+    let mut step = |world: &mut crate::world::World<2>| -> Result<(), SceneError> {
+        let plan = clock.plan(world.time());
+        let inputs = StepInputs {
+            t_end: plan.lands_on,
+            ..StepInputs::default()
+        };
+        world.step(plan.h, &inputs).map_err(err)?;
+        clock.advance(&plan);
+        Ok(())
+    };
+    while world.time() < 5.0 {
+        step(&mut world)?;
+    }
+    let (n0, start) = (world.steps(), std::time::Instant::now());
+    while world.time() < 7.0 {
+        step(&mut world)?;
+    }
+    let n = (world.steps() - n0).max(1);
+    Ok((
+        start.elapsed().as_secs_f64() / n as f64,
+        world.contacts().len(),
+    ))
 }

@@ -83,10 +83,7 @@ fn row3(v: &[f64]) -> [f64; 3] {
 }
 
 /// Runs a scene. `progress(fraction)` is called now and then.
-pub fn run_scene(
-    setup: &SceneSetup,
-    progress: impl FnMut(f64),
-) -> Result<SceneResult, WorldError> {
+pub fn run_scene(setup: &SceneSetup, progress: impl FnMut(f64)) -> Result<SceneResult, WorldError> {
     let r = run_contact_scene(
         &setup.model,
         &setup.instruments,

@@ -35,9 +35,9 @@ use super::config::{resolve_material, KappaRule};
 use crate::contact::instrument::InstrumentError;
 use crate::contact::instrument3d::{Instrument3, Path3, PathSpec3, ShapeKind3, ShapeSpec3};
 use crate::fem::{FeModel, ModelOptions, State, StrainMeasure};
-use crate::scenario::scene::{run_contact_scene, SceneParams};
 use crate::mesh::box3d::box_tets;
 use crate::mesh::Mesh;
+use crate::scenario::scene::{run_contact_scene, SceneParams};
 use crate::trial::config::{MaterialConfig, OutputConfig};
 use crate::trial::output::write_atomic;
 use nalgebra::Vector3;
@@ -596,7 +596,8 @@ pub fn instrument_mesh(inst: &Instrument3, t: f64) -> Result<Mesh<3>, crate::mes
 
 /// Writes summary.json, forces.csv (t, bottom_force, per instrument fx, fy,
 /// fz, mx, my, mz, contacts), instruments.csv (t, per instrument x, y, z,
-/// rx, ry, rz), and VTK files: object-<k>.vtu per snapshot (displacement
+/// rx, ry, rz), forces.svg (bottom force and each instrument's |F| over
+/// time), and VTK files: object-<k>.vtu per snapshot (displacement
 /// field) and instrument-<name>-<k>.vtu with object.pvd / instruments.pvd
 /// time series. Every file is written whole (temp + rename).
 pub fn write_scene3d_outputs(dir: &FsPath, run: &Scene3dRun) -> Result<Vec<PathBuf>, Scene3dError> {
@@ -643,6 +644,35 @@ pub fn write_scene3d_outputs(dir: &FsPath, run: &Scene3dRun) -> Result<Vec<PathB
     }
     out.push(wa("forces.csv", csv.as_bytes())?);
     out.push(wa("instruments.csv", pcsv.as_bytes())?);
+    // forces.svg: bottom force and each instrument's force magnitude
+    let mut series = vec![crate::output::plot::Series::line(
+        "bottom (fixed nodes)",
+        r.t.clone(),
+        r.bottom_force.clone(),
+    )];
+    for (i, ins) in inst.iter().enumerate() {
+        let mag: Vec<f64> = r
+            .instrument_forces
+            .iter()
+            .map(|f| (f[i][0].powi(2) + f[i][1].powi(2) + f[i][2].powi(2)).sqrt())
+            .collect();
+        series.push(crate::output::plot::Series::line(
+            format!("{} |F|", ins.name),
+            r.t.clone(),
+            mag,
+        ));
+    }
+    let plot = crate::output::plot::LinePlot {
+        title: format!("{}: contact forces", run.setup.name),
+        x_label: "time (s)".into(),
+        y_label: "force (N)".into(),
+        series,
+        vertical_bands: vec![],
+        log_y: false,
+    };
+    let svg = dir.join("forces.svg");
+    crate::output::plot::write_line_plot(&svg, &plot).map_err(|e| werr(&svg, e.to_string()))?;
+    out.push(svg);
     // VTK (write_vtu adds the displacement field x − X): written under a
     // temporary name, then renamed.
     let vtk_atomic =

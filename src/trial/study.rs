@@ -5,9 +5,11 @@
 
 use super::config::{MaterialConfig, TrialError};
 use super::output::{write_atomic, RunError};
-use crate::scenario::study::{displacement_sweep, force_sweep, push_and_roll, PushRollSpec, SweepSpec};
 use crate::fem::StrainMeasure;
 use crate::output::plot::{write_line_plot, write_shapes_plot, LinePlot, Series};
+use crate::scenario::study::{
+    displacement_sweep, force_sweep, push_and_roll, PushRollSpec, SweepSpec,
+};
 use serde::Deserialize;
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};

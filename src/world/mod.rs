@@ -789,8 +789,7 @@ where
             if D == 2 {
                 w.moment.z += arm[0] * f[1] - arm[1] * f[0];
             } else {
-                let m = Vector3::new(arm[0], arm[1], arm[2])
-                    .cross(&Vector3::new(f[0], f[1], f[2]));
+                let m = Vector3::new(arm[0], arm[1], arm[2]).cross(&Vector3::new(f[0], f[1], f[2]));
                 w.moment += m;
             }
             w.contacts += 1;

@@ -55,14 +55,14 @@ impl Superposition {
         }
         let n = model.n_dofs();
         for &(d, _) in targets {
-            if !self.resp.contains_key(&d) {
+            if let std::collections::hash_map::Entry::Vacant(slot) = self.resp.entry(d) {
                 let mut zero = State::rest(n, model.n_elements(), FeModel::<D>::NV);
                 zero.t = state.t;
                 zero.kappa = state.kappa;
                 let mut f = vec![0.0; n];
                 f[d] = 1.0;
                 let (z, rep) = solver.step(model, base, &zero, h, &f)?;
-                self.resp.insert(d, (z, rep.multipliers));
+                slot.insert((z, rep.multipliers));
             }
         }
         let m = targets.len();
