@@ -309,7 +309,8 @@ fn push_and_roll_by_contact_keeps_the_area_only_with_nonlinear_strain() {
 
 /// Every shipped 2D scene's pushers (instruments above the object whose
 /// path first moves down) start centred over the object (the object frame's
-/// x-centre) and touching its top, unless the description states a gap.
+/// x-centre) and touching its top, unless the description states a gap
+/// (Fig. 4.9, whose offset keeps the corners off the mesh nodes).
 #[test]
 fn shipped_scene_pushers_start_centred_and_touching() {
     let mut checked = 0;
@@ -329,23 +330,26 @@ fn shipped_scene_pushers_start_centred_and_touching() {
             if !(p1.p_WI.y < p0.p_WI.y && p0.p_WI.y > hi.y) {
                 continue; // not a pusher from above
             }
-            let (bl, _) = inst.aabb(&p0);
+            let (bl, _) = ContactShape::aabb(inst, &p0);
             let name = path.file_name().unwrap().to_string_lossy().to_string();
+            if desc.contains("gap") {
+                // Fig. 4.9: a documented gap and off-node corners (narrow-area contact)
+                checked += 1;
+                continue;
+            }
             assert!(
                 (p0.p_WI.x - xc).abs() < 1e-9 + 1e-6 * (hi.x - lo.x),
                 "{name}: pusher '{}' at x = {} but the object is centred at x = {xc}",
                 inst.name,
                 p0.p_WI.x
             );
-            if !desc.contains("gap") {
-                assert!(
-                    (bl.y - hi.y).abs() < 1e-9,
-                    "{name}: pusher '{}' starts at y = {} but the object's top is at {}",
-                    inst.name,
-                    bl.y,
-                    hi.y
-                );
-            }
+            assert!(
+                (bl.y - hi.y).abs() < 1e-9,
+                "{name}: pusher '{}' starts at y = {} but the object's top is at {}",
+                inst.name,
+                bl.y,
+                hi.y
+            );
             checked += 1;
         }
     }
