@@ -73,9 +73,18 @@ fn parallel_gripper_fk_with_mimic() {
     );
     // pad collision: centre at (0, q + 0.0015, 0.07 + 0.04) with a 3 mm thickness
     let lf = &m.links[li("left_finger")];
-    let pad = lf.collisions.iter().find(|c| c.name.as_deref() == Some("left_pad")).unwrap();
+    let pad = lf
+        .collisions
+        .iter()
+        .find(|c| c.name.as_deref() == Some("left_pad"))
+        .unwrap();
     let p = (x[li("left_finger")] * pad.x_lc).translation.vector;
-    close_v(&p, &Vector3::new(0.0, q_open + 0.0015, 0.11), 1e-15, "left pad");
+    close_v(
+        &p,
+        &Vector3::new(0.0, q_open + 0.0015, 0.11),
+        1e-15,
+        "left pad",
+    );
     match &pad.shape {
         CollisionShape::Box { size } => close_v(size, &Vector3::new(0.02, 0.003, 0.02), 0.0, "pad"),
         other => panic!("pad is {other:?}"),
@@ -85,7 +94,10 @@ fn parallel_gripper_fk_with_mimic() {
     let l = j.limits.unwrap();
     assert_eq!((l.lower, l.upper, l.effort), (0.0, 0.04, 140.0));
     let r = &m.joints[m.joint_index("right_finger_joint").unwrap()];
-    assert_eq!(r.mimic.unwrap().leader, m.joint_index("left_finger_joint").unwrap());
+    assert_eq!(
+        r.mimic.unwrap().leader,
+        m.joint_index("left_finger_joint").unwrap()
+    );
     // Realistic masses: 0.75 kg + 2 x 60 g
     close(m.total_mass(), 0.87, 1e-12, "mass");
 }
@@ -110,7 +122,12 @@ fn three_finger_hand_fk() {
     // left finger: axis -y, curls towards +x: a point (0, 0, -L) of a phalanx
     // at angle θ goes to (L sin θ, 0, -L cos θ).
     let p_ld = Vector3::new(-0.05 + 0.045 * t1.sin(), 0.0, -0.045 * t1.cos());
-    close_v(&x[li("left_distal")].translation.vector, &p_ld, 1e-15, "left distal origin");
+    close_v(
+        &x[li("left_distal")].translation.vector,
+        &p_ld,
+        1e-15,
+        "left distal origin",
+    );
     let tip = x[li("left_distal")] * Point3::new(0.0, 0.0, -0.035);
     let p_tip = p_ld + Vector3::new(0.035 * (t1 + t2).sin(), 0.0, -0.035 * (t1 + t2).cos());
     close_v(&tip.coords, &p_tip, 1e-15, "left fingertip");
@@ -118,7 +135,12 @@ fn three_finger_hand_fk() {
     assert!((r.matrix() - rot_y_sign(-1.0, t1 + t2)).norm() < 1e-14);
     // right finger: axis +y, curls towards -x.
     let p_rd = Vector3::new(0.05 - 0.045 * r1.sin(), 0.0, -0.045 * r1.cos());
-    close_v(&x[li("right_distal")].translation.vector, &p_rd, 1e-15, "right distal");
+    close_v(
+        &x[li("right_distal")].translation.vector,
+        &p_rd,
+        1e-15,
+        "right distal",
+    );
     let tip = x[li("right_distal")] * Point3::new(0.0, 0.0, -0.035);
     let p_tip = p_rd + Vector3::new(-0.035 * (r1 + r2).sin(), 0.0, -0.035 * (r1 + r2).cos());
     close_v(&tip.coords, &p_tip, 1e-15, "right fingertip");
@@ -196,7 +218,14 @@ fn write_obj_box(path: &Path, lo: [f32; 3], hi: [f32; 3]) {
             if i & 4 == 0 { lo[2] } else { hi[2] }
         );
     }
-    for q in [[1, 3, 4, 2], [5, 6, 8, 7], [1, 2, 6, 5], [3, 7, 8, 4], [1, 5, 7, 3], [2, 4, 8, 6]] {
+    for q in [
+        [1, 3, 4, 2],
+        [5, 6, 8, 7],
+        [1, 2, 6, 5],
+        [3, 7, 8, 4],
+        [1, 5, 7, 3],
+        [2, 4, 8, 6],
+    ] {
         s += &format!("f {} {} {} {}\n", q[0], q[1], q[2], q[3]);
     }
     std::fs::write(path, s).unwrap();
@@ -215,11 +244,21 @@ fn workspace() -> (tempfile::TempDir, PathBuf) {
     )
     .unwrap();
     // a 20 x 10 x 40 mm box, corner at the origin, in mm (scaled by 0.001)
-    write_binary_stl(&pkg.join("meshes/pad.STL"), &box_tris([0.0; 3], [20.0, 10.0, 40.0]));
-    write_ascii_stl(&pkg.join("meshes/tip_ascii.stl"), &box_tris([-0.01; 3], [0.01; 3]));
+    write_binary_stl(
+        &pkg.join("meshes/pad.STL"),
+        &box_tris([0.0; 3], [20.0, 10.0, 40.0]),
+    );
+    write_ascii_stl(
+        &pkg.join("meshes/tip_ascii.stl"),
+        &box_tris([-0.01; 3], [0.01; 3]),
+    );
     let urdf_dir = dir.path().join("robot");
     std::fs::create_dir_all(urdf_dir.join("meshes")).unwrap();
-    write_obj_box(&urdf_dir.join("meshes/knuckle.OBJ"), [-0.005; 3], [0.005, 0.005, 0.02]);
+    write_obj_box(
+        &urdf_dir.join("meshes/knuckle.OBJ"),
+        [-0.005; 3],
+        [0.005, 0.005, 0.02],
+    );
     let urdf = r#"<?xml version="1.0"?>
 <robot name="chain">
   <link name="base"/>
@@ -275,13 +314,20 @@ fn continuous_joint_package_meshes_and_mimic_chain_load() {
     let m = load_urdf_file(&path, &opts).unwrap();
     let wrist = m.link_index("wrist").unwrap();
     let cont = &m.joints[m.joint_index("wrist_roll").unwrap()];
-    assert!(cont.limits.is_none(), "continuous joint without <limit> has no limits");
+    assert!(
+        cont.limits.is_none(),
+        "continuous joint without <limit> has no limits"
+    );
     // binary STL (upper-case extension), scaled mm -> m: hull corners of the box
     match &m.links[wrist].collisions[0].shape {
         CollisionShape::Mesh { vertices, .. } => {
             assert_eq!(vertices.len(), 8);
-            let max = vertices.iter().fold(Vector3::repeat(f64::MIN), |a, v| a.sup(&v.coords));
-            let min = vertices.iter().fold(Vector3::repeat(f64::MAX), |a, v| a.inf(&v.coords));
+            let max = vertices
+                .iter()
+                .fold(Vector3::repeat(f64::MIN), |a, v| a.sup(&v.coords));
+            let min = vertices
+                .iter()
+                .fold(Vector3::repeat(f64::MAX), |a, v| a.inf(&v.coords));
             close_v(&max, &Vector3::new(0.02, 0.01, 0.04), 1e-9, "STL hull max");
             close_v(&min, &Vector3::zeros(), 1e-12, "STL hull min");
         }
@@ -291,22 +337,41 @@ fn continuous_joint_package_meshes_and_mimic_chain_load() {
     let a = m.link_index("a").unwrap();
     match &m.links[a].collisions[0].shape {
         CollisionShape::Mesh { vertices, .. } => {
-            let max = vertices.iter().fold(Vector3::repeat(f64::MIN), |acc, v| acc.sup(&v.coords));
-            close_v(&max, &Vector3::new(0.01, 0.02, 0.03), 1e-9, "ASCII STL scaled");
+            let max = vertices
+                .iter()
+                .fold(Vector3::repeat(f64::MIN), |acc, v| acc.sup(&v.coords));
+            close_v(
+                &max,
+                &Vector3::new(0.01, 0.02, 0.03),
+                1e-9,
+                "ASCII STL scaled",
+            );
         }
         other => panic!("{other:?}"),
     }
     // OBJ relative to the URDF folder
     let b = m.link_index("b").unwrap();
-    assert!(matches!(&m.links[b].collisions[0].shape, CollisionShape::Mesh { vertices, .. } if vertices.len() == 8));
+    assert!(
+        matches!(&m.links[b].collisions[0].shape, CollisionShape::Mesh { vertices, .. } if vertices.len() == 8)
+    );
     // mimic chain: j2 = -j1, j3 = 2 j2 + 0.1 -- not clamped to j3's [0, 0.001]
     let (q, _) = m
         .joint_positions(&[("j1".into(), 0.3), ("wrist_roll".into(), 7.0)])
         .unwrap();
     let j = |n: &str| q[m.joint_index(n).unwrap()];
     close(j("j2"), -0.3, 1e-15, "j2");
-    close(j("j3"), 2.0 * -0.3 + 0.1, 1e-15, "j3 follows exactly, beyond its own limits");
-    close(j("wrist_roll"), 7.0, 0.0, "continuous joints are not clamped");
+    close(
+        j("j3"),
+        2.0 * -0.3 + 0.1,
+        1e-15,
+        "j3 follows exactly, beyond its own limits",
+    );
+    close(
+        j("wrist_roll"),
+        7.0,
+        0.0,
+        "continuous joints are not clamped",
+    );
     // FK through the chain: c = base * Rz(7) * T(0,0,0.1) * Rx(0.3) * T(0,0,0.05) * Rx(-0.3) * T(axis * j3)
     let x = m.forward_kinematics(&q);
     let pc = x[m.link_index("c").unwrap()].translation.vector;
@@ -321,7 +386,12 @@ fn continuous_joint_package_meshes_and_mimic_chain_load() {
         * tr(Vector3::new(0.0, 0.0, -0.5));
     close_v(&pc, &expect.translation.vector, 1e-14, "link c");
     // rotations cancel: c is upright, 0.15 - 0.5 below... on the z axis
-    close_v(&pc, &Vector3::new(0.0, 0.0, 0.15 - 0.5), 1e-14, "link c closed form");
+    close_v(
+        &pc,
+        &Vector3::new(0.0, 0.0, 0.15 - 0.5),
+        1e-14,
+        "link c closed form",
+    );
 }
 
 #[test]
@@ -343,24 +413,47 @@ fn package_found_through_ros_package_path_and_ament_share() {
         r#"<link name="b"><collision><geometry><mesh filename="meshes/knuckle.OBJ"/></geometry></collision></link>"#,
         r#"<link name="b"/>"#,
     );
-    load_urdf_str(&text_pkg_only, Path::new("chain.urdf"), elsewhere.path(), &opts).unwrap();
+    load_urdf_str(
+        &text_pkg_only,
+        Path::new("chain.urdf"),
+        elsewhere.path(),
+        &opts,
+    )
+    .unwrap();
     // AMENT_PREFIX_PATH semantics: <prefix>/share/<pkg>
     let prefix = tempfile::tempdir().unwrap();
     let share = prefix.path().join("share");
     std::fs::create_dir_all(&share).unwrap();
-    copy_dir(&dir.path().join("src/finger_meshes"), &share.join("finger_meshes"));
+    copy_dir(
+        &dir.path().join("src/finger_meshes"),
+        &share.join("finger_meshes"),
+    );
     let opts = LoadOptions {
         packages: PackageResolver {
             ament_prefix_path: vec![prefix.path().to_path_buf()],
             ..Default::default()
         },
     };
-    load_urdf_str(&text_pkg_only, Path::new("chain.urdf"), elsewhere.path(), &opts).unwrap();
+    load_urdf_str(
+        &text_pkg_only,
+        Path::new("chain.urdf"),
+        elsewhere.path(),
+        &opts,
+    )
+    .unwrap();
     // nowhere: a clear error naming the package and the link
-    let e = load_urdf_str(&text_pkg_only, Path::new("chain.urdf"), elsewhere.path(), &no_packages())
-        .unwrap_err()
-        .to_string();
-    assert!(e.contains("finger_meshes") && e.contains("link `wrist`"), "{e}");
+    let e = load_urdf_str(
+        &text_pkg_only,
+        Path::new("chain.urdf"),
+        elsewhere.path(),
+        &no_packages(),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("finger_meshes") && e.contains("link `wrist`"),
+        "{e}"
+    );
     let _ = base;
 }
 
@@ -385,18 +478,31 @@ fn cli_prints_posed_hand_json_and_warns_on_clamping() {
         .args(["--joint", "left_finger_joint=0.05"])
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("left_finger_joint") && err.contains("clamped to 0.04"), "{err}");
+    assert!(
+        err.contains("left_finger_joint") && err.contains("clamped to 0.04"),
+        "{err}"
+    );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["root"], "base_link");
     let joints = v["joints"].as_array().unwrap();
-    let left = joints.iter().find(|j| j["name"] == "left_finger_joint").unwrap();
+    let left = joints
+        .iter()
+        .find(|j| j["name"] == "left_finger_joint")
+        .unwrap();
     assert_eq!(left["type"], "prismatic");
     assert_eq!(left["position"], 0.04);
     assert_eq!(left["limits"]["upper"], 0.04);
     assert!(left["mimic"].is_null());
-    let right = joints.iter().find(|j| j["name"] == "right_finger_joint").unwrap();
+    let right = joints
+        .iter()
+        .find(|j| j["name"] == "right_finger_joint")
+        .unwrap();
     assert_eq!(right["mimic"]["joint"], "left_finger_joint");
     assert_eq!(right["position"], 0.04);
     assert_eq!(right["axis"], serde_json::json!([0.0, -1.0, 0.0]));
@@ -405,7 +511,10 @@ fn cli_prints_posed_hand_json_and_warns_on_clamping() {
     let links = v["links"].as_array().unwrap();
     let rf = links.iter().find(|l| l["name"] == "right_finger").unwrap();
     assert_eq!(rf["pose"]["xyz"], serde_json::json!([0.0, -0.04, 0.07]));
-    assert_eq!(rf["pose"]["quat_xyzw"], serde_json::json!([0.0, 0.0, 0.0, 1.0]));
+    assert_eq!(
+        rf["pose"]["quat_xyzw"],
+        serde_json::json!([0.0, 0.0, 0.0, 1.0])
+    );
     let pad = &rf["collisions"][1];
     assert_eq!(pad["shape"], "box");
     assert_eq!(pad["size"], serde_json::json!([0.02, 0.003, 0.02]));
@@ -417,15 +526,33 @@ fn cli_prints_posed_hand_json_and_warns_on_clamping() {
     let out = bin()
         .arg("hand")
         .arg(repo("urdf/three_finger_hand.urdf"))
-        .args(["--joint", "left_proximal_joint=0.6", "--joint", "middle_proximal_joint=-2"])
+        .args([
+            "--joint",
+            "left_proximal_joint=0.6",
+            "--joint",
+            "middle_proximal_joint=-2",
+        ])
         .output()
         .unwrap();
     assert!(out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("middle_proximal_joint") && err.contains("clamped to -0.6"), "{err}");
+    assert!(
+        err.contains("middle_proximal_joint") && err.contains("clamped to -0.6"),
+        "{err}"
+    );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    let lp = v["links"].as_array().unwrap().iter().find(|l| l["name"] == "left_proximal").unwrap();
-    let q: Vec<f64> = lp["pose"]["quat_xyzw"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+    let lp = v["links"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|l| l["name"] == "left_proximal")
+        .unwrap();
+    let q: Vec<f64> = lp["pose"]["quat_xyzw"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
     let s = if q[3] < 0.0 { -1.0 } else { 1.0 };
     close(s * q[1], -(0.3f64).sin(), 1e-15, "qy");
     close(s * q[3], (0.3f64).cos(), 1e-15, "qw");
@@ -464,10 +591,16 @@ fn urdf_errors_name_the_element() {
         r#"<joint name="ab" type="fixed"><parent link="a"/><child link="b"/></joint>
            <joint name="ba" type="fixed"><parent link="b"/><child link="a"/></joint>"#,
     );
-    assert!(e.contains("no root link") && e.contains("`ab`") && e.contains("`ba`"), "{e}");
+    assert!(
+        e.contains("no root link") && e.contains("`ab`") && e.contains("`ba`"),
+        "{e}"
+    );
     // two roots
     let e = load_err("");
-    assert!(e.contains("more than one root") && e.contains("`a`") && e.contains("`b`"), "{e}");
+    assert!(
+        e.contains("more than one root") && e.contains("`a`") && e.contains("`b`"),
+        "{e}"
+    );
     // a cycle below a root
     let text = r#"<robot name="r"><link name="r0"/><link name="a"/><link name="b"/><link name="c"/>
         <joint name="ra" type="fixed"><parent link="r0"/><child link="a"/></joint>
@@ -476,53 +609,87 @@ fn urdf_errors_name_the_element() {
     let e = load_urdf_str(text, Path::new("bad.urdf"), Path::new("."), &no_packages())
         .unwrap_err()
         .to_string();
-    assert!(e.contains("cycle") && e.contains("`bc`") && e.contains("`cb`"), "{e}");
+    assert!(
+        e.contains("cycle") && e.contains("`bc`") && e.contains("`cb`"),
+        "{e}"
+    );
     // unknown joint type
     let e = load_err(&j("ball", ""));
-    assert!(e.contains("joint `jj`") && e.contains("unknown joint type \"ball\""), "{e}");
+    assert!(
+        e.contains("joint `jj`") && e.contains("unknown joint type \"ball\""),
+        "{e}"
+    );
     assert!(e.starts_with("bad.urdf:1:"), "line number: {e}");
     // floating / planar: rejected with a clear message
     for k in ["floating", "planar"] {
         let e = load_err(&j(k, ""));
-        assert!(e.contains("joint `jj`") && e.contains("not supported"), "{e}");
+        assert!(
+            e.contains("joint `jj`") && e.contains("not supported"),
+            "{e}"
+        );
     }
     // mimic of a missing joint
     let e = load_err(&j(
         "revolute",
         r#"<limit lower="0" upper="1" effort="1" velocity="1"/><mimic joint="ghost"/>"#,
     ));
-    assert!(e.contains("joint `jj`") && e.contains("no joint `ghost`"), "{e}");
+    assert!(
+        e.contains("joint `jj`") && e.contains("no joint `ghost`"),
+        "{e}"
+    );
     // bad numbers, each naming the element and attribute
     for (extra, attr) in [
         (r#"<origin xyz="0 0 x"/>"#, "xyz"),
         (r#"<origin xyz="0 0"/>"#, "xyz"),
         (r#"<axis xyz="1 0 0 0"/>"#, "xyz"),
-        (r#"<limit lower="0" upper="one" effort="1" velocity="1"/>"#, "upper"),
-        (r#"<limit lower="0" upper="1" effort="1" velocity="1"/><mimic joint="jj" multiplier="2x"/>"#, "multiplier"),
+        (
+            r#"<limit lower="0" upper="one" effort="1" velocity="1"/>"#,
+            "upper",
+        ),
+        (
+            r#"<limit lower="0" upper="1" effort="1" velocity="1"/><mimic joint="jj" multiplier="2x"/>"#,
+            "multiplier",
+        ),
     ] {
-        let kind = if extra.contains("limit") { "revolute" } else { "continuous" };
+        let kind = if extra.contains("limit") {
+            "revolute"
+        } else {
+            "continuous"
+        };
         let e = load_err(&j(kind, extra));
-        assert!(e.contains("joint `jj`") && e.contains(&format!("`{attr}`")), "{e}");
+        assert!(
+            e.contains("joint `jj`") && e.contains(&format!("`{attr}`")),
+            "{e}"
+        );
     }
     let e = load_err(
         r#"<link name="c"><collision><geometry><sphere radius="0.0.1"/></geometry></collision></link>
            <joint name="ab" type="fixed"><parent link="a"/><child link="b"/></joint>
            <joint name="bc" type="fixed"><parent link="b"/><child link="c"/></joint>"#,
     );
-    assert!(e.contains("link `c` <sphere>") && e.contains("`radius`"), "{e}");
+    assert!(
+        e.contains("link `c` <sphere>") && e.contains("`radius`"),
+        "{e}"
+    );
     let e = load_err(
         r#"<link name="c"><inertial><mass value="heavy"/><inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial></link>
            <joint name="ab" type="fixed"><parent link="a"/><child link="b"/></joint>
            <joint name="bc" type="fixed"><parent link="b"/><child link="c"/></joint>"#,
     );
-    assert!(e.contains("link `c` <mass>") && e.contains("`value`"), "{e}");
+    assert!(
+        e.contains("link `c` <mass>") && e.contains("`value`"),
+        "{e}"
+    );
     // missing mesh file
     let e = load_err(
         r#"<link name="c"><collision><geometry><mesh filename="meshes/none.stl"/></geometry></collision></link>
            <joint name="ab" type="fixed"><parent link="a"/><child link="b"/></joint>
            <joint name="bc" type="fixed"><parent link="b"/><child link="c"/></joint>"#,
     );
-    assert!(e.contains("link `c`") && e.contains("meshes/none.stl") && e.contains("not found"), "{e}");
+    assert!(
+        e.contains("link `c`") && e.contains("meshes/none.stl") && e.contains("not found"),
+        "{e}"
+    );
     // mimic cycle
     let text = r#"<robot name="r"><link name="a"/><link name="b"/><link name="c"/>
         <joint name="p" type="revolute"><parent link="a"/><child link="b"/><limit lower="0" upper="1" effort="1" velocity="1"/><mimic joint="q"/></joint>
@@ -534,8 +701,12 @@ fn urdf_errors_name_the_element() {
     // a revolute joint without <limit>, an unknown link, two parents, malformed XML
     let e = load_err(&j("revolute", ""));
     assert!(e.contains("joint `jj`") && e.contains("<limit"), "{e}");
-    let e = load_err(r#"<joint name="jx" type="fixed"><parent link="a"/><child link="zz"/></joint>"#);
-    assert!(e.contains("joint `jx`") && e.contains("`zz` does not exist"), "{e}");
+    let e =
+        load_err(r#"<joint name="jx" type="fixed"><parent link="a"/><child link="zz"/></joint>"#);
+    assert!(
+        e.contains("joint `jx`") && e.contains("`zz` does not exist"),
+        "{e}"
+    );
     let text = r#"<robot name="r"><link name="a"/><link name="b"/><link name="c"/>
         <joint name="ac" type="fixed"><parent link="a"/><child link="c"/></joint>
         <joint name="bc" type="fixed"><parent link="b"/><child link="c"/></joint></robot>"#;
@@ -543,9 +714,14 @@ fn urdf_errors_name_the_element() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("link `c` is the child of two joints"), "{e}");
-    let e = load_urdf_str("<robot><link name=\"a\"></robot>", Path::new("bad.urdf"), Path::new("."), &no_packages())
-        .unwrap_err()
-        .to_string();
+    let e = load_urdf_str(
+        "<robot><link name=\"a\"></robot>",
+        Path::new("bad.urdf"),
+        Path::new("."),
+        &no_packages(),
+    )
+    .unwrap_err()
+    .to_string();
     assert!(e.contains("not well-formed XML"), "{e}");
 }
 
@@ -553,12 +729,36 @@ fn urdf_errors_name_the_element() {
 fn cli_urdf_errors_exit_nonzero_without_panic() {
     let dir = tempfile::tempdir().unwrap();
     let cases = [
-        ("noroot", r#"<robot name="r"><link name="a"/><link name="b"/><joint name="ab" type="fixed"><parent link="a"/><child link="b"/></joint><joint name="ba" type="fixed"><parent link="b"/><child link="a"/></joint></robot>"#, "no root link"),
-        ("tworoots", r#"<robot name="r"><link name="a"/><link name="b"/></robot>"#, "more than one root"),
-        ("type", r#"<robot name="r"><link name="a"/><link name="b"/><joint name="j" type="hinge"><parent link="a"/><child link="b"/></joint></robot>"#, "unknown joint type"),
-        ("mimic", r#"<robot name="r"><link name="a"/><link name="b"/><joint name="j" type="prismatic"><parent link="a"/><child link="b"/><limit lower="0" upper="1" effort="1" velocity="1"/><mimic joint="nope"/></joint></robot>"#, "no joint `nope`"),
-        ("mesh", r#"<robot name="r"><link name="a"><collision><geometry><mesh filename="package://nopkg/x.stl"/></geometry></collision></link></robot>"#, "package `nopkg` not found"),
-        ("number", r#"<robot name="r"><link name="a"/><link name="b"/><joint name="j" type="fixed"><parent link="a"/><child link="b"/><origin xyz="1 2 NaN"/></joint></robot>"#, "attribute `xyz`"),
+        (
+            "noroot",
+            r#"<robot name="r"><link name="a"/><link name="b"/><joint name="ab" type="fixed"><parent link="a"/><child link="b"/></joint><joint name="ba" type="fixed"><parent link="b"/><child link="a"/></joint></robot>"#,
+            "no root link",
+        ),
+        (
+            "tworoots",
+            r#"<robot name="r"><link name="a"/><link name="b"/></robot>"#,
+            "more than one root",
+        ),
+        (
+            "type",
+            r#"<robot name="r"><link name="a"/><link name="b"/><joint name="j" type="hinge"><parent link="a"/><child link="b"/></joint></robot>"#,
+            "unknown joint type",
+        ),
+        (
+            "mimic",
+            r#"<robot name="r"><link name="a"/><link name="b"/><joint name="j" type="prismatic"><parent link="a"/><child link="b"/><limit lower="0" upper="1" effort="1" velocity="1"/><mimic joint="nope"/></joint></robot>"#,
+            "no joint `nope`",
+        ),
+        (
+            "mesh",
+            r#"<robot name="r"><link name="a"><collision><geometry><mesh filename="package://nopkg/x.stl"/></geometry></collision></link></robot>"#,
+            "package `nopkg` not found",
+        ),
+        (
+            "number",
+            r#"<robot name="r"><link name="a"/><link name="b"/><joint name="j" type="fixed"><parent link="a"/><child link="b"/><origin xyz="1 2 NaN"/></joint></robot>"#,
+            "attribute `xyz`",
+        ),
     ];
     for (name, text, expect) in cases {
         let p = dir.path().join(format!("{name}.urdf"));
@@ -566,10 +766,17 @@ fn cli_urdf_errors_exit_nonzero_without_panic() {
         let out = bin().arg("hand").arg(&p).output().unwrap();
         let err = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(1), "{name}: {err}");
-        assert!(err.contains(expect) && err.contains(&format!("{name}.urdf")), "{name}: {err}");
+        assert!(
+            err.contains(expect) && err.contains(&format!("{name}.urdf")),
+            "{name}: {err}"
+        );
         assert!(!err.contains("panicked"), "{name}: {err}");
     }
-    let out = bin().arg("hand").arg(dir.path().join("absent.urdf")).output().unwrap();
+    let out = bin()
+        .arg("hand")
+        .arg(dir.path().join("absent.urdf"))
+        .output()
+        .unwrap();
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains("cannot read the URDF file"));
 }

@@ -17,7 +17,9 @@ pub enum HandError {
     #[error("{file}: not well-formed XML: {message}")]
     Xml { file: PathBuf, message: String },
     /// A number attribute that does not parse or has the wrong count.
-    #[error("{file}:{line}: {element}: attribute `{attribute}` = \"{value}\": expected {expected}")]
+    #[error(
+        "{file}:{line}: {element}: attribute `{attribute}` = \"{value}\": expected {expected}"
+    )]
     BadNumber {
         file: PathBuf,
         line: u32,

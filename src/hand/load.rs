@@ -303,7 +303,12 @@ fn build(
 
     let mut links = Vec::with_capacity(robot.links.len());
     for l in &robot.links {
-        let inertial = if pre.links_with_inertial.get(&l.name).copied().unwrap_or(false) {
+        let inertial = if pre
+            .links_with_inertial
+            .get(&l.name)
+            .copied()
+            .unwrap_or(false)
+        {
             let i = &l.inertial.inertia;
             let m = l.inertial.mass.value;
             if m < 0.0 {
@@ -365,7 +370,9 @@ fn build(
                         return Err(HandError::Invalid {
                             file: f(),
                             element,
-                            what: format!("mesh scale {scale:?} has a zero entry (a flat mesh has no hull)"),
+                            what: format!(
+                                "mesh scale {scale:?} has a zero entry (a flat mesh has no hull)"
+                            ),
                         });
                     }
                     let path = options
@@ -428,7 +435,10 @@ fn build(
         if parent == child {
             return Err(HandError::Cycle {
                 file: f(),
-                cycle: format!("`{}` (parent and child are both `{}`)", j.name, j.child.link),
+                cycle: format!(
+                    "`{}` (parent and child are both `{}`)",
+                    j.name, j.child.link
+                ),
             });
         }
         if let Some(first) = links[child].parent_joint {
@@ -506,13 +516,14 @@ fn build(
         if joints[ji].kind == JointKind::Fixed {
             continue; // a fixed joint has nothing to follow with
         }
-        let leader = *joint_index
-            .get(m.joint.as_str())
-            .ok_or_else(|| HandError::MimicOfMissingJoint {
-                file: f(),
-                joint: j.name.clone(),
-                leader: m.joint.clone(),
-            })?;
+        let leader =
+            *joint_index
+                .get(m.joint.as_str())
+                .ok_or_else(|| HandError::MimicOfMissingJoint {
+                    file: f(),
+                    joint: j.name.clone(),
+                    leader: m.joint.clone(),
+                })?;
         if joints[leader].kind == JointKind::Fixed {
             return Err(HandError::MimicOfFixedJoint {
                 file: f(),
@@ -532,7 +543,10 @@ fn build(
         while let Some(m) = joints[k].mimic {
             k = m.leader;
             if let Some(pos) = seen.iter().position(|&s| s == k) {
-                let mut names: Vec<&str> = seen[pos..].iter().map(|&s| joints[s].name.as_str()).collect();
+                let mut names: Vec<&str> = seen[pos..]
+                    .iter()
+                    .map(|&s| joints[s].name.as_str())
+                    .collect();
                 names.push(&joints[k].name);
                 return Err(HandError::MimicCycle {
                     file: f(),

@@ -262,7 +262,9 @@ impl HandModel {
                         .join(", "),
                 })?;
             if self.joints[i].kind == JointKind::Fixed {
-                return Err(super::HandError::FixedJointValue { joint: name.clone() });
+                return Err(super::HandError::FixedJointValue {
+                    joint: name.clone(),
+                });
             }
             set[i] = Some(*value);
         }

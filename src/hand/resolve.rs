@@ -33,8 +33,13 @@ pub struct PackageResolver {
 /// Why a mesh name did not resolve (turned into a [`HandError`] naming the link).
 #[derive(Debug)]
 pub enum ResolveError {
-    Package { package: String, searched: Vec<PathBuf> },
-    Missing { tried: Vec<PathBuf> },
+    Package {
+        package: String,
+        searched: Vec<PathBuf>,
+    },
+    Missing {
+        tried: Vec<PathBuf>,
+    },
 }
 
 impl ResolveError {
@@ -69,8 +74,12 @@ impl ResolveError {
 }
 
 fn split_paths(v: Option<std::ffi::OsString>) -> Vec<PathBuf> {
-    v.map(|s| std::env::split_paths(&s).filter(|p| !p.as_os_str().is_empty()).collect())
-        .unwrap_or_default()
+    v.map(|s| {
+        std::env::split_paths(&s)
+            .filter(|p| !p.as_os_str().is_empty())
+            .collect()
+    })
+    .unwrap_or_default()
 }
 
 impl PackageResolver {
@@ -158,7 +167,9 @@ fn find_below(root: &Path, name: &str, depth: usize) -> Option<PathBuf> {
             if is_pkg(&direct) {
                 return Some(direct);
             }
-            let Ok(rd) = std::fs::read_dir(dir) else { continue };
+            let Ok(rd) = std::fs::read_dir(dir) else {
+                continue;
+            };
             let mut subs: Vec<PathBuf> = rd
                 .filter_map(|e| e.ok())
                 .filter(|e| e.file_type().is_ok_and(|t| t.is_dir()))

@@ -125,13 +125,22 @@ impl HandSimOptions {
     pub fn validate(&self) -> Result<(), HandError> {
         let bad = |what: String| Err(HandError::BadInput { what });
         if !(self.servo_bandwidth.is_finite() && self.servo_bandwidth > 0.0) {
-            return bad(format!("servo_bandwidth = {} Hz: expected > 0", self.servo_bandwidth));
+            return bad(format!(
+                "servo_bandwidth = {} Hz: expected > 0",
+                self.servo_bandwidth
+            ));
         }
         if !(self.servo_damping_ratio.is_finite() && self.servo_damping_ratio > 0.0) {
-            return bad(format!("servo_damping_ratio = {}: expected > 0", self.servo_damping_ratio));
+            return bad(format!(
+                "servo_damping_ratio = {}: expected > 0",
+                self.servo_damping_ratio
+            ));
         }
         if !(self.min_link_mass.is_finite() && self.min_link_mass > 0.0) {
-            return bad(format!("min_link_mass = {} kg: expected > 0", self.min_link_mass));
+            return bad(format!(
+                "min_link_mass = {} kg: expected > 0",
+                self.min_link_mass
+            ));
         }
         if !self.gravity.iter().all(|g| g.is_finite()) {
             return bad("gravity: expected finite m/s²".into());
@@ -302,7 +311,11 @@ impl HandSim {
             q.clone_from(init);
         }
         for (i, j) in model.joints.iter().enumerate() {
-            q[i] = if j.kind == JointKind::Fixed { 0.0 } else { j.clamp(q[i]) };
+            q[i] = if j.kind == JointKind::Fixed {
+                0.0
+            } else {
+                j.clamp(q[i])
+            };
         }
         model.apply_mimics(&mut q);
         let servos = model
@@ -476,7 +489,10 @@ impl HandSim {
                     .iter()
                     .map(|h| h.and_then(|h| link_of(h, &w.multibody_joints)))
                     .collect();
-                let mb = w.multibody_joints.get_multibody_mut(mbi).expect("multibody exists");
+                let mb = w
+                    .multibody_joints
+                    .get_multibody_mut(mbi)
+                    .expect("multibody exists");
                 for (ji, j) in model.joints.iter().enumerate() {
                     if j.kind == JointKind::Fixed || self.q[ji] == 0.0 {
                         continue;
@@ -488,9 +504,11 @@ impl HandSim {
                     }
                 }
                 for (ji, j) in model.joints.iter().enumerate() {
-                    if let (Some(m), Some(id2), Some(id1)) =
-                        (j.mimic, ids[ji], ids.get(j.mimic.map_or(0, |m| m.leader)).copied().flatten())
-                    {
+                    if let (Some(m), Some(id2), Some(id1)) = (
+                        j.mimic,
+                        ids[ji],
+                        ids.get(j.mimic.map_or(0, |m| m.leader)).copied().flatten(),
+                    ) {
                         mb.add_dof_coupling(rp::MultibodyDofCoupling {
                             link1: id1,
                             dof1: 0,
@@ -513,7 +531,11 @@ impl HandSim {
                         continue;
                     }
                     let k = link.assembly_id();
-                    let m = if k < inv.len() && inv[k] > 0.0 { 1.0 / inv[k] } else { 0.0 };
+                    let m = if k < inv.len() && inv[k] > 0.0 {
+                        1.0 / inv[k]
+                    } else {
+                        0.0
+                    };
                     let (root, gain) = model.mimic_root(ji);
                     if let Some(s) = self.servos[root].as_mut() {
                         s.inertia += gain * gain * m;
@@ -548,7 +570,9 @@ impl HandSim {
         }
         // Targets and set-points (velocity limited).
         for ji in 0..nj {
-            let Some(s) = self.servos[ji].as_mut() else { continue };
+            let Some(s) = self.servos[ji].as_mut() else {
+                continue;
+            };
             let j = &self.model.joints[ji];
             if let Some(Some(t)) = inputs.targets.get(ji) {
                 if !t.is_finite() {
@@ -677,7 +701,9 @@ impl HandSim {
                 let x_wj = x_wl[j.parent] * j.x_pj;
                 let a = x_wj.rotation * j.axis.into_inner();
                 for l in self.model.subtree_links(ji) {
-                    let Some(k) = inputs.contact_stiffness[l] else { continue };
+                    let Some(k) = inputs.contact_stiffness[l] else {
+                        continue;
+                    };
                     let jl = match j.kind {
                         JointKind::Prismatic => a,
                         _ => a.cross(&(x_wl[l].translation.vector - x_wj.translation.vector)),
@@ -701,7 +727,9 @@ impl HandSim {
         }
         // Servo efforts.
         for ji in 0..nj {
-            let Some(s) = self.servos[ji].as_mut() else { continue };
+            let Some(s) = self.servos[ji].as_mut() else {
+                continue;
+            };
             let m = s.inertia.max(1e-9);
             let kp = m * omega * omega;
             let kd = 2.0 * zeta * m * omega;
@@ -762,7 +790,9 @@ impl HandSim {
         }
         // Joint springs for the implicit contact stiffness.
         for ji in 0..nj {
-            let Some(hd) = rapier.joints[ji] else { continue };
+            let Some(hd) = rapier.joints[ji] else {
+                continue;
+            };
             let j = &model.joints[ji];
             if j.kind == JointKind::Fixed {
                 continue;
@@ -779,7 +809,9 @@ impl HandSim {
         let mut q = vec![0.0; nj];
         let mut qd = vec![0.0; nj];
         for ji in 0..nj {
-            let Some(hd) = rapier.joints[ji] else { continue };
+            let Some(hd) = rapier.joints[ji] else {
+                continue;
+            };
             let j = &model.joints[ji];
             if j.kind == JointKind::Fixed {
                 continue;

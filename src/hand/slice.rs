@@ -95,7 +95,10 @@ impl Default for SliceOptions {
 
 /// The shape as a convex polyhedron in its own frame (URDF conventions:
 /// cylinders and capsules along z).
-pub fn shape_polyhedron(shape: &CollisionShape, segments: u32) -> (Vec<Point3<f64>>, Vec<[u32; 3]>) {
+pub fn shape_polyhedron(
+    shape: &CollisionShape,
+    segments: u32,
+) -> (Vec<Point3<f64>>, Vec<[u32; 3]>) {
     use parry3d_f64::shape::{Capsule, Cuboid, Cylinder};
     let from_parry = |(v, t): (Vec<parry3d_f64::math::Vector>, Vec<[u32; 3]>), y_to_z: bool| {
         let pts = v
@@ -125,9 +128,10 @@ pub fn shape_polyhedron(shape: &CollisionShape, segments: u32) -> (Vec<Point3<f6
         CollisionShape::Cylinder { radius, length } => {
             from_parry(Cylinder::new(length / 2.0, *radius).to_trimesh(n), true)
         }
-        CollisionShape::Capsule { radius, length } => {
-            from_parry(Capsule::new_y(length / 2.0, *radius).to_trimesh(n, n / 2), true)
-        }
+        CollisionShape::Capsule { radius, length } => from_parry(
+            Capsule::new_y(length / 2.0, *radius).to_trimesh(n, n / 2),
+            true,
+        ),
         CollisionShape::Sphere { radius } => from_parry(
             parry3d_f64::shape::Ball::new(*radius).to_trimesh(n, n / 2),
             false,
@@ -186,12 +190,22 @@ pub fn slice_shape(
             pts.push(plane.to_plane(p));
         }
     }
-    for t in &tris {
-        for (a, b) in [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])] {
-            let (a, b) = (a as usize, b as usize);
-            if a > b {
-                continue; // each edge of a closed mesh appears twice
-            }
+    // Segments to cut: every vertex pair for small polyhedra (any chord of a
+    // convex body lies in it, so this is exact whatever the triangulation),
+    // the triangle edges for large ones.
+    let n = world.len();
+    let segments: Vec<(usize, usize)> = if n <= 300 {
+        (0..n)
+            .flat_map(|a| (a + 1..n).map(move |b| (a, b)))
+            .collect()
+    } else {
+        tris.iter()
+            .flat_map(|t| [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])])
+            .map(|(a, b)| (a as usize, b as usize))
+            .collect()
+    };
+    {
+        for (a, b) in segments {
             let (da, db) = (dist[a], dist[b]);
             if (da > eps && db < -eps) || (da < -eps && db > eps) {
                 let s = da / (da - db);
@@ -219,14 +233,16 @@ pub fn convex_hull_2d(pts: &mut [Point2<f64>]) -> Vec<Point2<f64>> {
     let tol = 1e-14 * span * span;
     let mut lower: Vec<Point2<f64>> = Vec::new();
     for p in pts.iter() {
-        while lower.len() >= 2 && cross(&lower[lower.len() - 2], &lower[lower.len() - 1], p) <= tol {
+        while lower.len() >= 2 && cross(&lower[lower.len() - 2], &lower[lower.len() - 1], p) <= tol
+        {
             lower.pop();
         }
         lower.push(*p);
     }
     let mut upper: Vec<Point2<f64>> = Vec::new();
     for p in pts.iter().rev() {
-        while upper.len() >= 2 && cross(&upper[upper.len() - 2], &upper[upper.len() - 1], p) <= tol {
+        while upper.len() >= 2 && cross(&upper[upper.len() - 2], &upper[upper.len() - 1], p) <= tol
+        {
             upper.pop();
         }
         upper.push(*p);
