@@ -152,6 +152,10 @@ fn read_bag(dir: &Path) -> ReadBag {
 
 /// Writes a bag and remembers what was written, as JSON, for the checks.
 struct Catalog {
+    /// Also write service and action parts (rosbags resolves their
+    /// unqualified field types in the `action`/`srv` namespace, where ROS
+    /// looks in `msg`, so those bags are checked in Rust only).
+    parts: bool,
     bag: BagWriter,
     written: Vec<(String, String, u64, Value)>,
     qos: BTreeMap<String, Qos>,
@@ -159,6 +163,9 @@ struct Catalog {
 
 impl Catalog {
     fn put<M: RosMessage>(&mut self, topic: &str, qos: Qos, stamp_ns: u64, msg: M) {
+        if !self.parts && M::KIND != "msg" {
+            return;
+        }
         let t = self.bag.add_topic::<M>(topic, qos).unwrap();
         self.qos.insert(topic.to_string(), qos);
         self.bag.write(&t, stamp_ns, &msg).unwrap();
@@ -176,8 +183,9 @@ fn h(stamp_ns: i64, frame: &str) -> Header {
 }
 
 /// One message of every declared type, with values that are not defaults.
-fn write_catalog(dir: &Path, options: BagOptions) -> Catalog {
+fn write_catalog(dir: &Path, options: BagOptions, parts: bool) -> Catalog {
     let mut c = Catalog {
+        parts,
         bag: BagWriter::create_with(dir, options).unwrap(),
         written: Vec::new(),
         qos: BTreeMap::new(),
@@ -708,7 +716,8 @@ fn catalog_bag_reads_back_with_mcap_and_rosbags() {
             chunk_size: 4096, // several chunks
             ..Default::default()
         };
-        let c = write_catalog(&dir, options);
+        let parts = compression == BagCompression::None;
+        let c = write_catalog(&dir, options, parts);
         assert!(!dir.exists(), "the bag appears only when finished");
         let (written, qos) = (c.written, c.qos);
         assert_eq!(c.bag.finish().unwrap(), dir);
@@ -718,10 +727,9 @@ fn catalog_bag_reads_back_with_mcap_and_rosbags() {
             .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
             .collect();
         files.sort();
-        assert_eq!(
-            files,
-            vec!["metadata.yaml".to_string(), format!("{name}_0.mcap")]
-        );
+        let mut want_files = vec!["metadata.yaml".to_string(), format!("{name}_0.mcap")];
+        want_files.sort();
+        assert_eq!(files, want_files);
         let leftovers: Vec<_> = std::fs::read_dir(tmp.path())
             .unwrap()
             .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
@@ -778,7 +786,9 @@ fn catalog_bag_reads_back_with_mcap_and_rosbags() {
         assert!(yaml.contains("  starting_time:\n    nanoseconds_since_epoch: 1000000000\n"));
         assert!(yaml.contains(&format!("  relative_file_paths:\n    - {name}_0.mcap\n")));
 
-        check_with_rosbags(&dir, &expected_json(&written, &qos));
+        if !parts {
+            check_with_rosbags(&dir, &expected_json(&written, &qos));
+        }
     }
 }
 

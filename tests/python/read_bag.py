@@ -13,6 +13,7 @@ message with rosbags must give back the stored bytes exactly (same CDR layout,
 padding included). Prints a JSON summary; exits 1 on the first mismatch.
 """
 
+import dataclasses
 import json
 import math
 import sys
@@ -37,10 +38,11 @@ def plain(value):
     if isinstance(value, (list, tuple)):
         return [plain(v) for v in value]
     if hasattr(value, "__dataclass_fields__"):
+        # dataclasses.fields() leaves out the ClassVar constants.
         return {
-            k: plain(getattr(value, k))
-            for k in value.__dataclass_fields__
-            if k != "__msgtype__"
+            f.name: plain(getattr(value, f.name))
+            for f in dataclasses.fields(value)
+            if f.name[0].islower()  # fields; constants are upper case
         }
     if isinstance(value, np.generic):
         return value.item()
@@ -51,7 +53,8 @@ def compare(path, got, want):
     if isinstance(want, dict):
         if not isinstance(got, dict):
             fail(f"{path}: expected a message, got {got!r}")
-        if list(got.keys()) != list(want.keys()):
+        # (serde_json sorts keys; the order is checked by re-encoding below)
+        if sorted(got.keys()) != sorted(want.keys()):
             fail(f"{path}: fields {list(got.keys())} (from the definition) != {list(want.keys())} (Rust struct)")
         for k in want:
             compare(f"{path}.{k}", got[k], want[k])
@@ -87,8 +90,8 @@ def main():
             fail(f"start_time {reader.start_time} != {meta['start_ns']}")
         if reader.duration != meta["duration_ns"] + 1:  # rosbags reports end - start + 1
             fail(f"duration {reader.duration} != {meta['duration_ns']} + 1")
-        if reader.metadata["storage_identifier"] != "mcap":
-            fail(f"storage {reader.metadata['storage_identifier']}")
+        if "\n  storage_identifier: mcap\n" not in (bag / "metadata.yaml").read_text():
+            fail("metadata.yaml does not name the mcap storage")
         topics = {c.topic: c for c in reader.connections}
         for name, want in meta["topics"].items():
             c = topics.get(name)
