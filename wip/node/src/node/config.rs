@@ -1,0 +1,463 @@
+//! `config/node.toml`: what `rheograsp node` serves and how.
+//!
+//! Every field has a default (the shipped file only restates them) and is
+//! checked by [`NodeConfig::validate`]; errors name the file and the field.
+
+use serde::Deserialize;
+use std::path::{Path, PathBuf};
+
+/// Errors reading or checking a node configuration.
+#[derive(Debug, thiserror::Error)]
+pub enum NodeConfigError {
+    /// The file could not be read.
+    #[error("cannot read node config {path}: {source}")]
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// The TOML is malformed or has unknown/mistyped fields.
+    #[error("node config {path}: {message}")]
+    Parse {
+        /// The file.
+        path: PathBuf,
+        /// What the TOML parser said (line, column, field).
+        message: String,
+    },
+    /// A field has a value outside its range.
+    #[error("node config {path}: field `{field}`: {message}")]
+    Invalid {
+        /// The file (`<default>` for the built-in defaults).
+        path: PathBuf,
+        /// Dotted field name, e.g. `clock.physics_rate`.
+        field: &'static str,
+        /// What was expected.
+        message: String,
+    },
+}
+
+/// How the physics thread is paced.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ClockMode {
+    /// Paced to the wall clock: one step every `1/physics_rate` s; stamps
+    /// are wall-clock (ROS) time.
+    Realtime,
+    /// As fast as possible; `/clock` is published and every stamp is
+    /// simulation time (subscribers set `use_sim_time`).
+    Lockstep,
+}
+
+/// Which request/reply mapping the services and actions use on DDS.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ServiceMappingChoice {
+    /// rmw_cyclonedds_cpp: a 16-byte request header in the payload.
+    Cyclone,
+    /// rmw_fastrtps_cpp (the ROS 2 Jazzy default RMW): the request id in
+    /// the RTPS inline QoS (RPC over DDS "enhanced").
+    Enhanced,
+}
+
+/// The whole file.
+#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct NodeConfig {
+    /// ROS graph settings.
+    pub ros: RosSection,
+    /// Pacing and publish rates.
+    pub clock: ClockSection,
+    /// Capacities of the channels between the DDS side and the physics.
+    pub channels: ChannelSection,
+    /// GripperCommand action server.
+    pub gripper: GripperSection,
+    /// Trajectory input (topic and FollowJointTrajectory action).
+    pub trajectory: TrajectorySection,
+    /// What is simulated (wired to the `World` by the scene builder).
+    pub scene: SceneSection,
+}
+
+/// `[ros]`
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RosSection {
+    /// ROS namespace of the node; relative topics resolve in it. Absolute,
+    /// e.g. `/` or `/left_arm`. Default `/`.
+    pub namespace: String,
+    /// Prepended to every frame id on `/tf`, `/tf_static` and in message
+    /// headers (robot_state_publisher's `frame_prefix`), e.g. `left/`.
+    /// Default empty.
+    pub frame_prefix: String,
+    /// Fixed world frame the object and the hand base live in. Default
+    /// `world`.
+    pub world_frame: String,
+    /// DDS mapping of services and actions (`cyclone` or `enhanced`); set
+    /// it to the RMW of the ROS 2 peers. Default `cyclone`.
+    pub service_mapping: ServiceMappingChoice,
+}
+
+/// `[clock]`
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ClockSection {
+    /// `realtime` or `lockstep`. Default `realtime`.
+    pub mode: ClockMode,
+    /// Physics steps per simulated second (Hz, 1 to 100000); the step is
+    /// `1/physics_rate`. Default 1000.
+    pub physics_rate: f64,
+    /// Rate of `/joint_states`, `/tf`, contact and support wrenches, and
+    /// `/clock` in lockstep (Hz of simulated time, > 0, at most
+    /// `physics_rate`). Default 100.
+    pub publish_rate: f64,
+    /// Rate of the heavier `/rheograsp/mesh` and `/rheograsp/nodes` (Hz,
+    /// > 0, at most `publish_rate`). Default 10.
+    pub mesh_rate: f64,
+    /// Rate of `/diagnostics` (Hz of wall time, 0.1 to 100). Default 1
+    /// (diagnostic_updater's rate).
+    pub diagnostics_rate: f64,
+}
+
+/// `[channels]`
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ChannelSection {
+    /// Commands queued for the physics thread (1 to 65536). When full, new
+    /// commands are dropped and counted; the physics drains the queue every
+    /// step. Default 256.
+    pub command_capacity: usize,
+    /// Snapshots queued for publishing (1 to 1024). In real time a full
+    /// queue drops the snapshot (counted) instead of blocking the physics;
+    /// in lockstep the physics waits. Default 8.
+    pub snapshot_capacity: usize,
+}
+
+/// `[gripper]`: as ros2_controllers' gripper_action_controller.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct GripperSection {
+    /// Joints the GripperCommand position is sent to (each gets the same
+    /// target; feedback reports the first). Default
+    /// `["left_finger_joint", "right_finger_joint"]`.
+    pub joints: Vec<String>,
+    /// Position error under which the goal is reached (m or rad, > 0).
+    /// Default 0.01.
+    pub goal_tolerance: f64,
+    /// Speed under which the gripper counts as not moving (m/s or rad/s,
+    /// > 0). Default 0.001.
+    pub stall_velocity_threshold: f64,
+    /// Time without movement after which it has stalled (s, > 0).
+    /// Default 1.0.
+    pub stall_timeout: f64,
+    /// A stall ends the goal as succeeded (`true`) or aborted (`false`);
+    /// `stalled` is set in the result either way. Default `false`.
+    pub allow_stalling: bool,
+    /// Feedback rate (Hz of simulated time, > 0). Default 20.
+    pub action_monitor_rate: f64,
+}
+
+/// `[trajectory]`: as ros2_controllers' joint_trajectory_controller.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TrajectorySection {
+    /// Final-position tolerance of every joint when the goal gives none
+    /// (m or rad, > 0). Default 0.01.
+    pub goal_tolerance: f64,
+    /// Extra time after the last point to reach it when the goal gives
+    /// none (s, ≥ 0). Default 0.5.
+    pub goal_time_tolerance: f64,
+    /// Longest accepted trajectory (s, > 0). Default 3600.
+    pub max_duration: f64,
+    /// Most points accepted in one trajectory (≥ 1). Default 100000.
+    pub max_points: usize,
+}
+
+/// `[scene]`: the parallel gripper and a 2D sweets object. Read by the
+/// scene builder that constructs the simulation.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SceneSection {
+    /// Hand URDF, relative to the config file's folder or absolute.
+    /// Default `../urdf/parallel_gripper.urdf`.
+    pub hand_urdf: PathBuf,
+    /// Material preset of `config/materials.toml`. Default `sweets-1-dual`.
+    pub material: String,
+    /// 2 (plane strain/stress slice, x–z plane) or 3. Default 2.
+    pub dimension: u8,
+    /// Object outline: circle radius (m, > 0). Default 0.03.
+    pub object_radius: f64,
+    /// Object centre in the world frame (m). Default `[0, 0, 0.03]`
+    /// (resting on the plate z = 0).
+    pub object_center: [f64; 3],
+    /// Thickness of the 2D slice (m, > 0). Default 0.012.
+    pub thickness: f64,
+    /// Largest triangle area of the 2D mesh (m², > 0). Default 6e-6.
+    pub max_area: f64,
+    /// Gravity magnitude along −z (m/s², ≥ 0). Default 9.81.
+    pub gravity: f64,
+}
+
+impl Default for RosSection {
+    fn default() -> Self {
+        Self {
+            namespace: "/".into(),
+            frame_prefix: String::new(),
+            world_frame: "world".into(),
+            service_mapping: ServiceMappingChoice::Cyclone,
+        }
+    }
+}
+
+impl Default for ClockSection {
+    fn default() -> Self {
+        Self {
+            mode: ClockMode::Realtime,
+            physics_rate: 1000.0,
+            publish_rate: 100.0,
+            mesh_rate: 10.0,
+            diagnostics_rate: 1.0,
+        }
+    }
+}
+
+impl Default for ChannelSection {
+    fn default() -> Self {
+        Self {
+            command_capacity: 256,
+            snapshot_capacity: 8,
+        }
+    }
+}
+
+impl Default for GripperSection {
+    fn default() -> Self {
+        Self {
+            joints: vec!["left_finger_joint".into(), "right_finger_joint".into()],
+            goal_tolerance: 0.01,
+            stall_velocity_threshold: 0.001,
+            stall_timeout: 1.0,
+            allow_stalling: false,
+            action_monitor_rate: 20.0,
+        }
+    }
+}
+
+impl Default for TrajectorySection {
+    fn default() -> Self {
+        Self {
+            goal_tolerance: 0.01,
+            goal_time_tolerance: 0.5,
+            max_duration: 3600.0,
+            max_points: 100_000,
+        }
+    }
+}
+
+impl Default for SceneSection {
+    fn default() -> Self {
+        Self {
+            hand_urdf: PathBuf::from("../urdf/parallel_gripper.urdf"),
+            material: "sweets-1-dual".into(),
+            dimension: 2,
+            object_radius: 0.03,
+            object_center: [0.0, 0.0, 0.03],
+            thickness: 0.012,
+            max_area: 6.0e-6,
+            gravity: 9.81,
+        }
+    }
+}
+
+fn finite_in(v: f64, lo: f64, hi: f64) -> bool {
+    v.is_finite() && v >= lo && v <= hi
+}
+
+impl NodeConfig {
+    /// Read and validate a file.
+    pub fn load(path: &Path) -> Result<Self, NodeConfigError> {
+        let text = std::fs::read_to_string(path).map_err(|source| NodeConfigError::Read {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Self::from_toml(&text, path)
+    }
+
+    /// Parse and validate TOML text; `path` is only used in messages.
+    pub fn from_toml(text: &str, path: &Path) -> Result<Self, NodeConfigError> {
+        let cfg: NodeConfig = toml::from_str(text).map_err(|e| NodeConfigError::Parse {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })?;
+        cfg.validate(path)?;
+        Ok(cfg)
+    }
+
+    /// Physics step (s).
+    pub fn step(&self) -> f64 {
+        1.0 / self.clock.physics_rate
+    }
+
+    /// Check every field's range; `path` names the file in the error.
+    pub fn validate(&self, path: &Path) -> Result<(), NodeConfigError> {
+        let bad = |field: &'static str, message: String| NodeConfigError::Invalid {
+            path: path.to_path_buf(),
+            field,
+            message,
+        };
+        let ns = &self.ros.namespace;
+        if !ns.starts_with('/')
+            || (ns.len() > 1 && ns.ends_with('/'))
+            || ns.contains("//")
+            || !ns
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '/')
+            || ns
+                .split('/')
+                .any(|tok| tok.starts_with(|c: char| c.is_ascii_digit()))
+        {
+            return Err(bad(
+                "ros.namespace",
+                format!(
+                    "expected an absolute ROS namespace such as \"/\" or \"/left_arm\" \
+                     (letters, digits, '_', tokens not starting with a digit), got {ns:?}"
+                ),
+            ));
+        }
+        let frame_ok = |s: &str| {
+            s.chars()
+                .all(|c| c.is_ascii_alphanumeric() || "_/-.".contains(c))
+        };
+        if !frame_ok(&self.ros.frame_prefix) {
+            return Err(bad(
+                "ros.frame_prefix",
+                format!(
+                    "expected letters, digits, '_', '-', '.', '/', got {:?}",
+                    self.ros.frame_prefix
+                ),
+            ));
+        }
+        if self.ros.world_frame.is_empty() || !frame_ok(&self.ros.world_frame) {
+            return Err(bad(
+                "ros.world_frame",
+                format!(
+                    "expected a non-empty frame id, got {:?}",
+                    self.ros.world_frame
+                ),
+            ));
+        }
+        let c = &self.clock;
+        if !finite_in(c.physics_rate, 1.0, 100_000.0) {
+            return Err(bad(
+                "clock.physics_rate",
+                format!("expected 1 to 100000 Hz, got {}", c.physics_rate),
+            ));
+        }
+        if !(c.publish_rate.is_finite() && c.publish_rate > 0.0 && c.publish_rate <= c.physics_rate)
+        {
+            return Err(bad(
+                "clock.publish_rate",
+                format!(
+                    "expected > 0 Hz and at most clock.physics_rate ({} Hz), got {}",
+                    c.physics_rate, c.publish_rate
+                ),
+            ));
+        }
+        if !(c.mesh_rate.is_finite() && c.mesh_rate > 0.0 && c.mesh_rate <= c.publish_rate) {
+            return Err(bad(
+                "clock.mesh_rate",
+                format!(
+                    "expected > 0 Hz and at most clock.publish_rate ({} Hz), got {}",
+                    c.publish_rate, c.mesh_rate
+                ),
+            ));
+        }
+        if !finite_in(c.diagnostics_rate, 0.1, 100.0) {
+            return Err(bad(
+                "clock.diagnostics_rate",
+                format!("expected 0.1 to 100 Hz, got {}", c.diagnostics_rate),
+            ));
+        }
+        if !(1..=65536).contains(&self.channels.command_capacity) {
+            return Err(bad(
+                "channels.command_capacity",
+                format!(
+                    "expected 1 to 65536, got {}",
+                    self.channels.command_capacity
+                ),
+            ));
+        }
+        if !(1..=1024).contains(&self.channels.snapshot_capacity) {
+            return Err(bad(
+                "channels.snapshot_capacity",
+                format!(
+                    "expected 1 to 1024, got {}",
+                    self.channels.snapshot_capacity
+                ),
+            ));
+        }
+        let g = &self.gripper;
+        if g.joints.is_empty() || g.joints.iter().any(|j| j.is_empty()) {
+            return Err(bad(
+                "gripper.joints",
+                "expected at least one non-empty joint name".into(),
+            ));
+        }
+        for (field, v) in [
+            ("gripper.goal_tolerance", g.goal_tolerance),
+            (
+                "gripper.stall_velocity_threshold",
+                g.stall_velocity_threshold,
+            ),
+            ("gripper.stall_timeout", g.stall_timeout),
+            ("gripper.action_monitor_rate", g.action_monitor_rate),
+            ("trajectory.goal_tolerance", self.trajectory.goal_tolerance),
+            ("trajectory.max_duration", self.trajectory.max_duration),
+            ("scene.object_radius", self.scene.object_radius),
+            ("scene.thickness", self.scene.thickness),
+            ("scene.max_area", self.scene.max_area),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(bad(field, format!("expected a finite value > 0, got {v}")));
+            }
+        }
+        let t = &self.trajectory;
+        if !(t.goal_time_tolerance.is_finite() && t.goal_time_tolerance >= 0.0) {
+            return Err(bad(
+                "trajectory.goal_time_tolerance",
+                format!(
+                    "expected a finite value ≥ 0 s, got {}",
+                    t.goal_time_tolerance
+                ),
+            ));
+        }
+        if t.max_points == 0 {
+            return Err(bad("trajectory.max_points", "expected ≥ 1, got 0".into()));
+        }
+        let s = &self.scene;
+        if s.dimension != 2 && s.dimension != 3 {
+            return Err(bad(
+                "scene.dimension",
+                format!("expected 2 or 3, got {}", s.dimension),
+            ));
+        }
+        if s.material.is_empty() {
+            return Err(bad(
+                "scene.material",
+                "expected a preset name of config/materials.toml".into(),
+            ));
+        }
+        if s.object_center.iter().any(|v| !v.is_finite()) {
+            return Err(bad(
+                "scene.object_center",
+                format!("expected finite coordinates, got {:?}", s.object_center),
+            ));
+        }
+        if !(s.gravity.is_finite() && s.gravity >= 0.0) {
+            return Err(bad(
+                "scene.gravity",
+                format!("expected a finite value ≥ 0 m/s², got {}", s.gravity),
+            ));
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,423 @@
+//! The physics thread: owns the [`NodeSimulation`], steps it, and talks to
+//! the DDS side only through bounded channels.
+//!
+//! - Inputs (commands, trajectories, reset) arrive on a bounded
+//!   `std::sync::mpsc::sync_channel`; the DDS side only ever `try_send`s
+//!   (a full queue drops the command and counts it), and the physics drains
+//!   the whole queue before every step, so the last command per joint wins.
+//! - Snapshots leave every `physics_rate / publish_rate` steps on a bounded
+//!   tokio channel. In real time a full channel drops the snapshot (counted):
+//!   the physics never waits for the network. In lockstep the physics waits,
+//!   so every simulated publish instant reaches the topics.
+//! - Statistics are atomics read by `/diagnostics`.
+
+use super::config::{ClockMode, NodeConfig};
+use super::sim::{JointCommand, JointTarget, NodeSimulation, Snapshot};
+use super::trajectory::Trajectory;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::mpsc::{Receiver, SyncSender, TryRecvError, TrySendError};
+use std::sync::Arc;
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+
+/// Something the DDS side asks of the physics.
+#[derive(Debug)]
+pub enum PhysicsInput {
+    /// Position targets; `seq` is reported back as `command_seq`.
+    Command {
+        /// Node-assigned, increasing.
+        seq: u64,
+        /// Validated command.
+        cmd: JointCommand,
+    },
+    /// A trajectory to follow; replaces any active one.
+    Trajectory {
+        /// Node-assigned, increasing; reported as `trajectory_seq` while
+        /// it is active.
+        seq: u64,
+        /// Validated trajectory.
+        trajectory: Trajectory,
+        /// Start in the node's clock (ns; wall time in real time, sim time
+        /// in lockstep); `None` = now.
+        start_ns: Option<i64>,
+    },
+    /// Back to the initial state; the reply is sent when done.
+    Reset {
+        /// Gets `()` after the reset.
+        reply: tokio::sync::oneshot::Sender<()>,
+    },
+}
+
+/// One snapshot as it leaves the physics thread.
+#[derive(Clone, Debug)]
+pub struct Published {
+    /// The state.
+    pub snapshot: Arc<Snapshot>,
+    /// Header stamp (ns since the epoch in real time; sim time in
+    /// lockstep).
+    pub stamp_ns: i64,
+    /// Seq of the last command (or trajectory) applied before this step.
+    pub command_seq: u64,
+    /// Seq of the active trajectory, 0 when none.
+    pub trajectory_seq: u64,
+    /// Seq of a trajectory that finished (time past its last point) at or
+    /// before this snapshot and was not replaced, 0 otherwise.
+    pub trajectory_done_seq: u64,
+    /// Whether the mesh topics are due with this snapshot.
+    pub mesh_due: bool,
+    /// Wall instant the step finished (latency measurements).
+    pub finished_at: Instant,
+}
+
+/// What the physics thread sends.
+#[derive(Debug)]
+pub enum PhysicsOutput {
+    /// A snapshot to publish.
+    Snapshot(Published),
+    /// The simulation failed; the thread has stopped.
+    Failed(String),
+}
+
+/// Counters shared with `/diagnostics` (all monotone except the window
+/// values, which the reader swaps to zero).
+#[derive(Debug, Default)]
+pub struct PhysicsStats {
+    /// Steps since start.
+    pub steps: AtomicU64,
+    /// Sum of step compute times in the current window (ns).
+    pub window_step_ns: AtomicU64,
+    /// Largest step compute time in the current window (ns).
+    pub window_step_max_ns: AtomicU64,
+    /// Steps in the current window.
+    pub window_steps: AtomicU64,
+    /// Real-time steps that started late by more than one step.
+    pub overruns: AtomicU64,
+    /// Snapshots dropped because the publish queue was full.
+    pub snapshots_dropped: AtomicU64,
+    /// Commands applied.
+    pub commands_applied: AtomicU64,
+    /// Commands the simulation refused.
+    pub commands_rejected: AtomicU64,
+    /// Resets done.
+    pub resets: AtomicU64,
+}
+
+/// Hooks called on the physics thread around every step (e.g. the
+/// iceoryx2 state publisher and command subscriber): they see every step,
+/// not only the published ones, and must not block.
+pub trait StepHook: Send {
+    /// Before a step: push commands received out of band (seq, command).
+    fn before_step(&mut self, _joint_names: &[String], _commands: &mut Vec<(u64, JointCommand)>) {}
+    /// After a step.
+    fn after_step(&mut self, _snapshot: &Snapshot, _stamp_ns: i64, _command_seq: u64) {}
+}
+
+/// Handle to the running physics thread.
+pub struct PhysicsHandle {
+    /// Inputs (bounded; use `try_send`).
+    pub input: SyncSender<PhysicsInput>,
+    /// Shared counters.
+    pub stats: Arc<PhysicsStats>,
+    /// Set to stop the thread.
+    pub stop: Arc<AtomicBool>,
+    /// The thread.
+    pub thread: std::thread::JoinHandle<()>,
+}
+
+fn wall_ns() -> i64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map(|d| d.as_nanos() as i64)
+        .unwrap_or(0)
+}
+
+struct ActiveTrajectory {
+    seq: u64,
+    trajectory: Trajectory,
+    start_ns: i64,
+    q0: Vec<f64>,
+    buf: Vec<f64>,
+}
+
+/// Spawn the physics thread with `sim`; snapshots go to `out`.
+pub fn spawn_physics(
+    mut sim: Box<dyn NodeSimulation>,
+    cfg: &NodeConfig,
+    out: tokio::sync::mpsc::Sender<PhysicsOutput>,
+    mut hooks: Vec<Box<dyn StepHook>>,
+) -> std::io::Result<PhysicsHandle> {
+    let (tx, rx) = std::sync::mpsc::sync_channel(cfg.channels.command_capacity);
+    let stats = Arc::new(PhysicsStats::default());
+    let stop = Arc::new(AtomicBool::new(false));
+    let h = cfg.step();
+    let mode = cfg.clock.mode;
+    let publish_every = ((cfg.clock.physics_rate / cfg.clock.publish_rate).round() as u64).max(1);
+    let mesh_every = ((cfg.clock.physics_rate / cfg.clock.mesh_rate).round() as u64).max(1);
+    let (stats2, stop2) = (stats.clone(), stop.clone());
+    let thread = std::thread::Builder::new()
+        .name("rheograsp-physics".into())
+        .spawn(move || {
+            let mut lp = Loop {
+                sim: sim.as_mut(),
+                rx,
+                out,
+                stats: stats2,
+                stop: stop2,
+                h,
+                mode,
+                publish_every,
+                mesh_every,
+                command_seq: 0,
+                trajectory: None,
+                trajectory_done_seq: 0,
+                hook_cmds: Vec::new(),
+                positions: Vec::new(),
+            };
+            lp.run(&mut hooks);
+        })?;
+    Ok(PhysicsHandle {
+        input: tx,
+        stats,
+        stop,
+        thread,
+    })
+}
+
+struct Loop<'a> {
+    sim: &'a mut dyn NodeSimulation,
+    rx: Receiver<PhysicsInput>,
+    out: tokio::sync::mpsc::Sender<PhysicsOutput>,
+    stats: Arc<PhysicsStats>,
+    stop: Arc<AtomicBool>,
+    h: f64,
+    mode: ClockMode,
+    publish_every: u64,
+    mesh_every: u64,
+    command_seq: u64,
+    trajectory: Option<ActiveTrajectory>,
+    trajectory_done_seq: u64,
+    hook_cmds: Vec<(u64, JointCommand)>,
+    positions: Vec<f64>,
+}
+
+impl Loop<'_> {
+    fn clock_ns(&self, sim_time: f64) -> i64 {
+        match self.mode {
+            ClockMode::Realtime => wall_ns(),
+            ClockMode::Lockstep => (sim_time * 1e9).round() as i64,
+        }
+    }
+
+    fn apply(&mut self, seq: u64, cmd: &JointCommand) {
+        match self.sim.apply(cmd) {
+            Ok(()) => {
+                self.command_seq = self.command_seq.max(seq);
+                self.stats.commands_applied.fetch_add(1, Ordering::Relaxed);
+            }
+            Err(e) => {
+                self.stats.commands_rejected.fetch_add(1, Ordering::Relaxed);
+                log::warn!("command {seq} rejected by the simulation: {e}");
+            }
+        }
+    }
+
+    /// Drain the input queue. Returns false when the DDS side is gone.
+    fn drain(&mut self, sim_time: f64) -> bool {
+        loop {
+            match self.rx.try_recv() {
+                Ok(PhysicsInput::Command { seq, cmd }) => {
+                    // a direct command replaces a running trajectory
+                    self.trajectory = None;
+                    self.apply(seq, &cmd);
+                }
+                Ok(PhysicsInput::Trajectory {
+                    seq,
+                    trajectory,
+                    start_ns,
+                }) => {
+                    let q0 = trajectory
+                        .joints
+                        .iter()
+                        .map(|&j| self.positions.get(j).copied().unwrap_or(0.0))
+                        .collect();
+                    let n = trajectory.joints.len();
+                    self.trajectory = Some(ActiveTrajectory {
+                        seq,
+                        trajectory,
+                        start_ns: start_ns.unwrap_or_else(|| self.clock_ns(sim_time)),
+                        q0,
+                        buf: vec![0.0; n],
+                    });
+                    self.command_seq = self.command_seq.max(seq);
+                }
+                Ok(PhysicsInput::Reset { reply }) => {
+                    self.sim.reset();
+                    self.trajectory = None;
+                    self.stats.resets.fetch_add(1, Ordering::Relaxed);
+                    let snap = self.sim.snapshot();
+                    self.positions.clone_from(&snap.joint_position);
+                    let _ = reply.send(());
+                    let stamp = self.clock_ns(snap.time);
+                    self.send(snap, stamp, true);
+                }
+                Err(TryRecvError::Empty) => return true,
+                Err(TryRecvError::Disconnected) => return false,
+            }
+        }
+    }
+
+    fn follow_trajectory(&mut self, sim_time: f64) {
+        let now = self.clock_ns(sim_time);
+        let Some(active) = self.trajectory.as_mut() else {
+            return;
+        };
+        if now < active.start_ns {
+            return; // not started yet: hold
+        }
+        let t = (now - active.start_ns) as f64 * 1e-9;
+        active.trajectory.sample(&active.q0, t, &mut active.buf);
+        let cmd = JointCommand {
+            targets: active
+                .trajectory
+                .joints
+                .iter()
+                .zip(&active.buf)
+                .map(|(&joint, &position)| JointTarget {
+                    joint,
+                    position,
+                    max_effort: None,
+                })
+                .collect(),
+        };
+        let (seq, done) = (active.seq, t >= active.trajectory.duration());
+        if let Err(e) = self.sim.apply(&cmd) {
+            log::warn!("trajectory {seq} rejected by the simulation: {e}; stopped");
+            self.stats.commands_rejected.fetch_add(1, Ordering::Relaxed);
+            self.trajectory = None;
+            return;
+        }
+        if done {
+            self.trajectory = None;
+            self.trajectory_done_seq = seq;
+        }
+    }
+
+    /// Returns false when the receiver is gone.
+    fn send(&mut self, snap: Snapshot, stamp_ns: i64, mesh_due: bool) -> bool {
+        let published = Published {
+            snapshot: Arc::new(snap),
+            stamp_ns,
+            command_seq: self.command_seq,
+            trajectory_seq: self.trajectory.as_ref().map_or(0, |t| t.seq),
+            trajectory_done_seq: self.trajectory_done_seq,
+            mesh_due,
+            finished_at: Instant::now(),
+        };
+        match self.mode {
+            ClockMode::Realtime => match self.out.try_send(PhysicsOutput::Snapshot(published)) {
+                Ok(()) => true,
+                Err(tokio::sync::mpsc::error::TrySendError::Full(_)) => {
+                    self.stats.snapshots_dropped.fetch_add(1, Ordering::Relaxed);
+                    true
+                }
+                Err(tokio::sync::mpsc::error::TrySendError::Closed(_)) => false,
+            },
+            ClockMode::Lockstep => self
+                .out
+                .blocking_send(PhysicsOutput::Snapshot(published))
+                .is_ok(),
+        }
+    }
+
+    fn run(&mut self, hooks: &mut [Box<dyn StepHook>]) {
+        let first = self.sim.snapshot();
+        self.positions.clone_from(&first.joint_position);
+        let mut sim_time = first.time;
+        let stamp = self.clock_ns(sim_time);
+        if !self.send(first, stamp, true) {
+            return;
+        }
+        let step_dur = Duration::from_secs_f64(self.h);
+        let mut next = Instant::now() + step_dur;
+        let mut k: u64 = 0;
+        while !self.stop.load(Ordering::Relaxed) {
+            if !self.drain(sim_time) {
+                return;
+            }
+            for hook in hooks.iter_mut() {
+                hook.before_step(self.sim.joint_names(), &mut self.hook_cmds);
+            }
+            let hook_cmds = std::mem::take(&mut self.hook_cmds);
+            for (seq, cmd) in &hook_cmds {
+                self.trajectory = None;
+                self.apply(*seq, cmd);
+            }
+            self.hook_cmds = hook_cmds;
+            self.hook_cmds.clear();
+            self.follow_trajectory(sim_time);
+
+            let t0 = Instant::now();
+            let snap = match self.sim.step(self.h) {
+                Ok(s) => s,
+                Err(e) => {
+                    log::error!("{e}");
+                    let _ = self.out.blocking_send(PhysicsOutput::Failed(e.to_string()));
+                    return;
+                }
+            };
+            let dt = t0.elapsed().as_nanos() as u64;
+            self.stats.steps.fetch_add(1, Ordering::Relaxed);
+            self.stats.window_steps.fetch_add(1, Ordering::Relaxed);
+            self.stats.window_step_ns.fetch_add(dt, Ordering::Relaxed);
+            self.stats
+                .window_step_max_ns
+                .fetch_max(dt, Ordering::Relaxed);
+            sim_time = snap.time;
+            self.positions.clone_from(&snap.joint_position);
+            let stamp = self.clock_ns(sim_time);
+            for hook in hooks.iter_mut() {
+                hook.after_step(&snap, stamp, self.command_seq);
+            }
+            k += 1;
+            if k.is_multiple_of(self.publish_every) {
+                let mesh_due = k.is_multiple_of(self.mesh_every);
+                if !self.send(snap, stamp, mesh_due) {
+                    return;
+                }
+                self.trajectory_done_seq = 0;
+            }
+            if self.mode == ClockMode::Realtime {
+                let now = Instant::now();
+                if now < next {
+                    std::thread::sleep(next - now);
+                    next += step_dur;
+                } else {
+                    if now - next > step_dur {
+                        // more than a step behind: count it and re-anchor
+                        // instead of bursting to catch up
+                        self.stats.overruns.fetch_add(1, Ordering::Relaxed);
+                        next = now;
+                    }
+                    next += step_dur;
+                }
+            }
+        }
+    }
+}
+
+/// `try_send` an input, mapping a full queue to `false`.
+pub fn offer(input: &SyncSender<PhysicsInput>, msg: PhysicsInput) -> Result<(), QueueError> {
+    match input.try_send(msg) {
+        Ok(()) => Ok(()),
+        Err(TrySendError::Full(_)) => Err(QueueError::Full),
+        Err(TrySendError::Disconnected(_)) => Err(QueueError::Stopped),
+    }
+}
+
+/// Why an input did not reach the physics.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum QueueError {
+    /// The bounded queue is full.
+    Full,
+    /// The physics thread has stopped.
+    Stopped,
+}

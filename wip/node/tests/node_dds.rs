@@ -1,0 +1,390 @@
+//! Interoperability of the node with Eclipse Cyclone DDS (PyPI
+//! `cyclonedds`, a DDS implementation no one here wrote). Every test runs in
+//! a network namespace of its own (tests/common_netns), with the node
+//! in-process on the test double of tests/common_node and a Python peer
+//! (tests/python/cyclone_peer.py) as a subprocess. Expected values come from
+//! the double's closed forms, not from the node's code.
+
+mod common_netns;
+mod common_node;
+
+use common_node::*;
+use rheograsp::node::{run_node, NodeConfig, RosEnvironment, RunOptions};
+use serde_json::Value;
+use std::path::PathBuf;
+use std::process::{Command, Stdio};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::Duration;
+
+fn peer_script() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/python/cyclone_peer.py")
+}
+
+struct RunningNode {
+    stop: Arc<AtomicBool>,
+    thread: Option<std::thread::JoinHandle<Result<(), String>>>,
+}
+
+impl RunningNode {
+    fn start(cfg: NodeConfig, sim: ToyGripper) -> Self {
+        let stop = Arc::new(AtomicBool::new(false));
+        let opts = RunOptions {
+            stop: Some(stop.clone()),
+            run_for: Some(Duration::from_secs(300)),
+            ..Default::default()
+        };
+        let env = RosEnvironment::resolve(|_| None).unwrap();
+        let thread = std::thread::spawn(move || {
+            run_node(cfg, env, Box::new(sim), opts).map_err(|e| e.to_string())
+        });
+        Self {
+            stop,
+            thread: Some(thread),
+        }
+    }
+    fn alive(&self) -> bool {
+        self.thread.as_ref().is_some_and(|t| !t.is_finished())
+    }
+    fn stop(mut self) {
+        self.stop.store(true, Ordering::Relaxed);
+        let r = self.thread.take().unwrap().join().expect("node thread");
+        r.expect("node returned an error");
+    }
+}
+
+fn run_peer(args: &[&str]) -> Value {
+    let out = Command::new("python3")
+        .arg(peer_script())
+        .args(args)
+        .stderr(Stdio::inherit())
+        .output()
+        .expect("python3");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "peer {args:?} failed ({}):\n{stdout}",
+        out.status
+    );
+    let last = stdout.lines().last().expect("peer printed nothing");
+    serde_json::from_str(last).unwrap_or_else(|e| panic!("peer output not JSON ({e}): {last}"))
+}
+
+fn f(v: &Value) -> f64 {
+    v.as_f64().unwrap_or_else(|| panic!("not a number: {v}"))
+}
+
+fn vec3(v: &Value) -> [f64; 3] {
+    [f(&v[0]), f(&v[1]), f(&v[2])]
+}
+
+fn assert_close(what: &str, got: f64, want: f64, tol: f64) {
+    assert!(
+        (got - want).abs() <= tol,
+        "{what}: got {got}, expected {want} ± {tol}"
+    );
+}
+
+#[test]
+fn cyclone_peer_commands_joints_and_receives_every_topic() {
+    if !common_netns::have_cyclonedds()
+        || !common_netns::enter("cyclone_peer_commands_joints_and_receives_every_topic")
+    {
+        return;
+    }
+    let cfg = NodeConfig::default();
+    let node = RunningNode::start(cfg.clone(), ToyGripper::new());
+    // left closes on the disc with a 5 N limit, right with 2 N
+    let (lt, le, rt, re) = (0.0, 5.0, 0.0, 2.0);
+    let res = run_peer(&[
+        "topics",
+        &lt.to_string(),
+        &le.to_string(),
+        &rt.to_string(),
+        &re.to_string(),
+    ]);
+    assert!(node.alive(), "node stopped during the test");
+    node.stop();
+
+    // /joint_states at the configured rate
+    assert_close(
+        "joint_states rate (Hz)",
+        f(&res["joint_state_rate"]),
+        cfg.clock.publish_rate,
+        0.1 * cfg.clock.publish_rate,
+    );
+    // fingers stop where the disc's force equals the effort limit
+    let js = &res["joint_state"];
+    assert_eq!(
+        js["name"],
+        serde_json::json!(["left_finger_joint", "right_finger_joint"])
+    );
+    let (ql, qr) = (f(&js["position"][0]), f(&js["position"][1]));
+    assert_close("left finger (m)", ql, R - le / K, 1e-9);
+    assert_close("right finger (m)", qr, R - re / K, 1e-9);
+    assert_close("left effort (N)", f(&js["effort"][0]), -le, 1e-6);
+    assert_close("right effort (N)", f(&js["effort"][1]), -re, 1e-6);
+    assert_close("left velocity", f(&js["velocity"][0]), 0.0, 1e-9);
+
+    // contact wrenches in the link frames: the disc pushes each finger
+    // outwards, i.e. along +y of its own link frame, acting LINK_Z below
+    // the link origin
+    for (key, limit, frame) in [
+        ("contact_left", le, "left_finger"),
+        ("contact_right", re, "right_finger"),
+    ] {
+        let w = &res[key];
+        assert_eq!(w["frame"], frame);
+        let fo = vec3(&w["force"]);
+        let to = vec3(&w["torque"]);
+        for (i, want) in [0.0, limit, 0.0].iter().enumerate() {
+            assert_close(&format!("{key} force[{i}]"), fo[i], *want, 1e-6);
+        }
+        for (i, want) in [LINK_Z * limit, 0.0, 0.0].iter().enumerate() {
+            assert_close(&format!("{key} torque[{i}]"), to[i], *want, 1e-6);
+        }
+    }
+    let sup = vec3(&res["support"]["force"]);
+    assert_close("support force z", sup[2], -M * G, 1e-9);
+    assert_eq!(res["support"]["frame"], "world");
+
+    // the point cloud: centre + ring, flattened and flagged where a finger is
+    let cloud = &res["cloud"];
+    assert_eq!(cloud["frame"], "world");
+    assert_eq!(cloud["width"].as_u64(), Some(N_RING as u64 + 1));
+    assert_eq!(
+        cloud["fields"],
+        serde_json::json!([
+            ["x", 0, 7, 1],
+            ["y", 4, 7, 1],
+            ["z", 8, 7, 1],
+            ["contact", 12, 2, 1]
+        ])
+    );
+    let nodes = cloud["nodes"].as_array().unwrap();
+    let mut touching = 0;
+    for (i, n) in nodes.iter().enumerate().skip(1) {
+        let a = 2.0 * std::f64::consts::PI * (i - 1) as f64 / N_RING as f64;
+        let (x, y) = (R * a.cos(), R * a.sin());
+        let want_contact = y >= ql || y <= -qr;
+        let want_y = y.clamp(-qr, ql);
+        assert_close(&format!("node {i} x"), f(&n[0]), x, 1e-6);
+        assert_close(&format!("node {i} y"), f(&n[1]), want_y, 1e-6);
+        assert_eq!(
+            n[3].as_u64() == Some(1),
+            want_contact,
+            "contact flag of node {i}"
+        );
+        touching += usize::from(want_contact);
+    }
+    assert!(touching > 0, "the fingers must flatten some ring nodes");
+
+    // the mesh marker: a TRIANGLE_LIST with one triangle per surface
+    // triangle, its vertices at the cloud's node positions
+    let mesh = &res["mesh"];
+    assert_eq!(mesh["type"].as_i64(), Some(11));
+    assert_eq!(mesh["n_points"].as_u64(), Some(3 * N_RING as u64));
+    assert_eq!(mesh["n_colors"].as_u64(), Some(3 * N_RING as u64));
+    let pts = mesh["points"].as_array().unwrap();
+    for (k, p) in pts.iter().enumerate() {
+        let node = match k % 3 {
+            0 => 0,
+            1 => 1 + k / 3,
+            _ => 1 + (k / 3 + 1) % N_RING,
+        };
+        for d in 0..3 {
+            assert_close("marker vertex", f(&p[d]), f(&nodes[node][d]), 1e-6);
+        }
+    }
+
+    // tf: moving finger frames; tf_static: world → base_link
+    let tf = res["tf"].as_array().unwrap();
+    assert_eq!(tf.len(), 2);
+    assert_eq!(tf[0][0], "base_link");
+    assert_eq!(tf[0][1], "left_finger");
+    assert_close("tf left y", f(&tf[0][2][1]), ql, 1e-9);
+    assert_close("tf right y", f(&tf[1][2][1]), -qr, 1e-9);
+    assert_close("tf right rotation z", f(&tf[1][3][2]).abs(), 1.0, 1e-9);
+    assert_eq!(
+        res["tf_static"],
+        serde_json::json!([["world", "base_link"]])
+    );
+    assert_eq!(res["robot_description"], URDF);
+
+    // bad input: 3 unknown-joint, 6 non-finite, 6 length-mismatch messages,
+    // each counted; the physics kept its rate
+    let d = &res["diagnostics"];
+    let count = |k: &str| -> u64 {
+        d[k].as_str()
+            .unwrap_or_else(|| panic!("diagnostics lack {k:?}: {d}"))
+            .parse()
+            .unwrap()
+    };
+    assert_eq!(count("rejected unknown joint"), 3);
+    assert_eq!(count("rejected non-finite value"), 6);
+    assert_eq!(count("rejected array length mismatch"), 6);
+    let rate: f64 = d["physics rate (Hz)"].as_str().unwrap().parse().unwrap();
+    assert_close(
+        "physics rate (Hz)",
+        rate,
+        cfg.clock.physics_rate,
+        0.05 * cfg.clock.physics_rate,
+    );
+}
+
+#[test]
+fn cyclone_gripper_action_reaches_free_goal_and_stalls_on_the_object() {
+    if !common_netns::have_cyclonedds()
+        || !common_netns::enter("cyclone_gripper_action_reaches_free_goal_and_stalls_on_the_object")
+    {
+        return;
+    }
+    let mut cfg = NodeConfig::default();
+    cfg.gripper.goal_tolerance = 0.001; // the default 0.01 is a third of the stroke
+    let node = RunningNode::start(cfg.clone(), ToyGripper::new());
+    // close to 0.025 m (outside the disc of radius 0.02: nothing touched),
+    // then to 0 with a 3 N limit: it stops on the disc at R − 3/K
+    let (free, effort) = (0.025, 3.0);
+    let res = run_peer(&["gripper", &free.to_string(), "0.0", &effort.to_string()]);
+    assert!(node.alive());
+    node.stop();
+
+    let g = &res["free"];
+    assert_eq!(g["accepted"], true);
+    assert_eq!(g["status"], "SUCCEEDED");
+    assert_eq!(g["result"]["reached_goal"], true);
+    assert_eq!(g["result"]["stalled"], false);
+    assert_close(
+        "free result position",
+        f(&g["result"]["position"]),
+        free,
+        cfg.gripper.goal_tolerance,
+    );
+    assert_close("free effort", f(&g["result"]["effort"]), 0.0, 1e-9);
+    let fb: Vec<f64> = g["feedback_positions"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(f)
+        .collect();
+    // closing 15 mm at 50 mm/s takes ≈ 0.3 s: feedback at 20 Hz while closing
+    assert!(fb.len() >= 4, "feedback while closing: {fb:?}");
+    assert!(
+        fb.windows(2).all(|w| w[1] <= w[0] + 1e-12),
+        "feedback not closing: {fb:?}"
+    );
+
+    let o = &res["object"];
+    assert_eq!(o["accepted"], true);
+    // allow_stalling = false (the default): a stall aborts, with stalled set
+    assert_eq!(o["status"], "ABORTED");
+    assert_eq!(o["result"]["stalled"], true);
+    assert_eq!(o["result"]["reached_goal"], false);
+    assert_close(
+        "stall position",
+        f(&o["result"]["position"]),
+        stall_position(effort),
+        1e-9,
+    );
+    assert_close("stall effort", f(&o["result"]["effort"]), -effort, 1e-6);
+    let stalled: Vec<bool> = o["feedback_stalled"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_bool().unwrap())
+        .collect();
+    assert!(
+        stalled.len() >= 10,
+        "feedback during 1 s of stall: {stalled:?}"
+    );
+    assert!(!stalled[0] && *stalled.last().unwrap());
+
+    assert_eq!(res["nan_goal_accepted"], false);
+    assert_eq!(res["reset"]["success"], true);
+    assert_eq!(res["reset"]["position"], serde_json::json!([Q0, Q0]));
+}
+
+fn rss_kib() -> u64 {
+    let s = std::fs::read_to_string("/proc/self/status").unwrap();
+    s.lines()
+        .find(|l| l.starts_with("VmRSS:"))
+        .and_then(|l| l.split_whitespace().nth(1))
+        .and_then(|v| v.parse().ok())
+        .unwrap()
+}
+
+#[test]
+fn cyclone_flood_and_dying_peer_do_not_stop_the_node() {
+    if !common_netns::have_cyclonedds()
+        || !common_netns::enter("cyclone_flood_and_dying_peer_do_not_stop_the_node")
+    {
+        return;
+    }
+    let cfg = NodeConfig::default();
+    let sim = ToyGripper::new();
+    let steps = sim.steps_taken.clone();
+    let node = RunningNode::start(cfg.clone(), sim);
+    // 10,000 commands/s for 10 s
+    let mut flood = Command::new("python3")
+        .arg(peer_script())
+        .args(["flood", "10000", "10"])
+        .stdout(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let stdout = flood.stdout.take().unwrap();
+    let mut lines = std::io::BufRead::lines(std::io::BufReader::new(stdout));
+    loop {
+        let l = lines.next().expect("flood peer ended early").unwrap();
+        if l.contains("FLOOD START") {
+            break;
+        }
+    }
+    std::thread::sleep(Duration::from_secs(2)); // warm-up: buffers reach their size
+    let rss0 = rss_kib();
+    let t0 = std::time::Instant::now();
+    let steps0 = steps.load(Ordering::Relaxed);
+    std::thread::sleep(Duration::from_secs(7));
+    let rss1 = rss_kib();
+    let steps1 = steps.load(Ordering::Relaxed);
+    let dt = t0.elapsed().as_secs_f64();
+    let summary: Value =
+        serde_json::from_str(&lines.next().expect("flood summary").unwrap()).unwrap();
+    flood.wait().unwrap();
+    let sent = f(&summary["sent"]);
+    eprintln!(
+        "flood: {sent} commands in {:.1} s; RSS {rss0} → {rss1} KiB; physics {:.0} Hz",
+        f(&summary["seconds"]),
+        (steps1 - steps0) as f64 / dt
+    );
+    assert!(sent >= 90_000.0, "the peer sent only {sent} commands");
+    assert!(
+        rss1 < rss0 + 16 * 1024,
+        "RSS grew from {rss0} to {rss1} KiB during the flood"
+    );
+    let rate = (steps1 - steps0) as f64 / dt;
+    assert_close(
+        "physics rate during the flood",
+        rate,
+        cfg.clock.physics_rate,
+        0.05 * cfg.clock.physics_rate,
+    );
+
+    // a peer killed mid-flood
+    let mut victim = Command::new("python3")
+        .arg(peer_script())
+        .args(["flood", "10000", "30"])
+        .stdout(Stdio::null())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_secs(4));
+    victim.kill().unwrap(); // SIGKILL
+    victim.wait().unwrap();
+    std::thread::sleep(Duration::from_secs(1));
+    assert!(node.alive(), "the node stopped when its peer was killed");
+    // and a new peer is served
+    let res = run_peer(&["probe", "0.03"]);
+    for i in 0..2 {
+        assert_close("probe position", f(&res["position"][i]), 0.03, 1e-6);
+    }
+    node.stop();
+}

@@ -1,0 +1,437 @@
+//! The node's parts that need no DDS: config, ROS environment, command
+//! validation, trajectory sampling, message conversion, the netns check and
+//! the physics thread with the test double.
+
+mod common_node;
+
+use common_node::*;
+use nalgebra::Vector3;
+use rheograsp::node::config::{ClockMode, NodeConfig, NodeConfigError, ServiceMappingChoice};
+use rheograsp::node::convert;
+use rheograsp::node::env::{DiscoveryRange, RosEnvironment};
+use rheograsp::node::physics::{spawn_physics, PhysicsInput, PhysicsOutput};
+use rheograsp::node::sim::{JointCommand, JointTarget, NodeSimulation};
+use rheograsp::node::trajectory::{Trajectory, TrajectoryPoint};
+use rheograsp::node::validate::{
+    joint_command_from_state, trajectory_from_msg, RawPoint, RejectKind, TrajectoryLimits,
+};
+use std::collections::HashMap;
+use std::path::Path;
+
+fn names() -> Vec<String> {
+    vec!["left_finger_joint".into(), "right_finger_joint".into()]
+}
+
+#[test]
+fn defaults_are_what_the_docs_and_the_shipped_file_say() {
+    let d = NodeConfig::default();
+    assert_eq!(d.ros.namespace, "/");
+    assert_eq!(d.ros.frame_prefix, "");
+    assert_eq!(d.ros.world_frame, "world");
+    assert_eq!(d.ros.service_mapping, ServiceMappingChoice::Cyclone);
+    assert_eq!(d.clock.mode, ClockMode::Realtime);
+    assert_eq!(d.clock.physics_rate, 1000.0);
+    assert_eq!(d.clock.publish_rate, 100.0);
+    assert_eq!(d.clock.mesh_rate, 10.0);
+    assert_eq!(d.clock.diagnostics_rate, 1.0);
+    assert_eq!(d.channels.command_capacity, 256);
+    assert_eq!(d.channels.snapshot_capacity, 8);
+    assert_eq!(d.gripper.joints, names());
+    assert_eq!(d.gripper.goal_tolerance, 0.01);
+    assert_eq!(d.gripper.stall_velocity_threshold, 0.001);
+    assert_eq!(d.gripper.stall_timeout, 1.0);
+    assert!(!d.gripper.allow_stalling);
+    assert_eq!(d.gripper.action_monitor_rate, 20.0);
+    assert_eq!(d.trajectory.goal_tolerance, 0.01);
+    assert_eq!(d.trajectory.goal_time_tolerance, 0.5);
+    assert_eq!(d.trajectory.max_duration, 3600.0);
+    assert_eq!(d.trajectory.max_points, 100_000);
+    assert_eq!(d.scene.material, "sweets-1-dual");
+    assert_eq!(d.scene.dimension, 2);
+    assert_eq!(d.scene.object_radius, 0.03);
+    assert_eq!(d.scene.object_center, [0.0, 0.0, 0.03]);
+    d.validate(Path::new("<default>")).unwrap();
+    let shipped = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/node.toml");
+    assert_eq!(NodeConfig::load(&shipped).unwrap(), d);
+    // the empty file is the defaults too
+    assert_eq!(NodeConfig::from_toml("", Path::new("x")).unwrap(), d);
+}
+
+#[test]
+fn bad_config_values_name_the_file_and_field() {
+    let cases = [
+        ("[clock]\nphysics_rate = 0.0", "clock.physics_rate"),
+        ("[clock]\npublish_rate = 2000.0", "clock.publish_rate"),
+        ("[clock]\nmesh_rate = 200.0", "clock.mesh_rate"),
+        ("[ros]\nnamespace = \"left\"", "ros.namespace"),
+        ("[ros]\nnamespace = \"/a//b\"", "ros.namespace"),
+        ("[ros]\nnamespace = \"/1abc\"", "ros.namespace"),
+        ("[gripper]\njoints = []", "gripper.joints"),
+        ("[gripper]\nstall_timeout = -1.0", "gripper.stall_timeout"),
+        (
+            "[channels]\ncommand_capacity = 0",
+            "channels.command_capacity",
+        ),
+        ("[scene]\ndimension = 4", "scene.dimension"),
+        ("[trajectory]\nmax_points = 0", "trajectory.max_points"),
+    ];
+    for (text, field) in cases {
+        match NodeConfig::from_toml(text, Path::new("my/node.toml")) {
+            Err(NodeConfigError::Invalid { path, field: f, .. }) => {
+                assert_eq!(f, field, "{text}");
+                assert_eq!(path, Path::new("my/node.toml"));
+            }
+            other => panic!("{text}: expected invalid {field}, got {other:?}"),
+        }
+    }
+    let e = NodeConfig::from_toml("[clock]\nspeed = 3", Path::new("n.toml")).unwrap_err();
+    assert!(matches!(e, NodeConfigError::Parse { .. }));
+    assert!(
+        e.to_string().contains("n.toml") && e.to_string().contains("speed"),
+        "{e}"
+    );
+    let e = NodeConfig::from_toml("[clock]\nmode = \"fast\"", Path::new("n.toml")).unwrap_err();
+    assert!(e.to_string().contains("fast"), "{e}");
+}
+
+fn env_of(pairs: &[(&str, &str)]) -> Result<RosEnvironment, rheograsp::node::env::RosEnvError> {
+    let m: HashMap<String, String> = pairs
+        .iter()
+        .map(|(k, v)| (k.to_string(), v.to_string()))
+        .collect();
+    RosEnvironment::resolve(|k| m.get(k).cloned())
+}
+
+#[test]
+fn ros_environment_is_resolved_as_jazzy_does() {
+    let e = env_of(&[]).unwrap();
+    assert_eq!((e.domain_id, e.range), (0, DiscoveryRange::Subnet));
+    assert_eq!(e.only_networks(), None);
+    assert_eq!(env_of(&[("ROS_DOMAIN_ID", "42")]).unwrap().domain_id, 42);
+    assert_eq!(env_of(&[("ROS_DOMAIN_ID", "")]).unwrap().domain_id, 0);
+    assert!(env_of(&[("ROS_DOMAIN_ID", "233")]).is_err());
+    assert!(env_of(&[("ROS_DOMAIN_ID", "x")]).is_err());
+    let l = env_of(&[("ROS_LOCALHOST_ONLY", "1")]).unwrap();
+    assert_eq!(l.range, DiscoveryRange::Localhost);
+    assert_eq!(
+        l.only_networks(),
+        Some(vec![std::net::IpAddr::from([127, 0, 0, 1])])
+    );
+    // the newer variable wins over the deprecated one
+    let s = env_of(&[
+        ("ROS_LOCALHOST_ONLY", "1"),
+        ("ROS_AUTOMATIC_DISCOVERY_RANGE", "SUBNET"),
+    ])
+    .unwrap();
+    assert_eq!(s.range, DiscoveryRange::Subnet);
+    let off = env_of(&[("ROS_AUTOMATIC_DISCOVERY_RANGE", "OFF")]).unwrap();
+    assert_eq!(off.only_networks(), Some(vec![]));
+    assert!(!off.same_host_loopback());
+    let e = env_of(&[("ROS_AUTOMATIC_DISCOVERY_RANGE", "LAN")]).unwrap_err();
+    assert_eq!(e.variable, "ROS_AUTOMATIC_DISCOVERY_RANGE");
+    assert!(env_of(&[("ROS_LOCALHOST_ONLY", "yes")]).is_err());
+}
+
+#[test]
+fn joint_commands_are_validated_whole() {
+    let k = names();
+    let n = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+    let ok = joint_command_from_state(&k, &n(&["right_finger_joint"]), &[0.01], &[], &[f64::NAN])
+        .unwrap();
+    assert_eq!(
+        ok.targets,
+        vec![JointTarget {
+            joint: 1,
+            position: 0.01,
+            max_effort: None
+        }]
+    );
+    let with_effort =
+        joint_command_from_state(&k, &n(&["left_finger_joint"]), &[0.01], &[0.0], &[4.0]).unwrap();
+    assert_eq!(with_effort.targets[0].max_effort, Some(4.0));
+    let kind = |r: Result<JointCommand, rheograsp::node::validate::Rejection>| r.unwrap_err().kind;
+    assert_eq!(
+        kind(joint_command_from_state(
+            &k,
+            &n(&["elbow"]),
+            &[0.0],
+            &[],
+            &[]
+        )),
+        RejectKind::UnknownJoint
+    );
+    assert_eq!(
+        kind(joint_command_from_state(
+            &k,
+            &n(&["left_finger_joint"]),
+            &[f64::INFINITY],
+            &[],
+            &[]
+        )),
+        RejectKind::NonFinite
+    );
+    assert_eq!(
+        kind(joint_command_from_state(&k, &k, &[0.0], &[], &[])),
+        RejectKind::LengthMismatch
+    );
+    assert_eq!(
+        kind(joint_command_from_state(&k, &k, &[0.0, 0.0], &[0.0], &[])),
+        RejectKind::LengthMismatch
+    );
+    assert_eq!(
+        kind(joint_command_from_state(
+            &k,
+            &n(&["left_finger_joint", "left_finger_joint"]),
+            &[0.0, 0.0],
+            &[],
+            &[]
+        )),
+        RejectKind::DuplicateJoint
+    );
+    assert_eq!(
+        kind(joint_command_from_state(
+            &k,
+            &n(&["left_finger_joint"]),
+            &[0.0],
+            &[],
+            &[-1.0]
+        )),
+        RejectKind::BadEffort
+    );
+    assert_eq!(
+        kind(joint_command_from_state(&k, &[], &[], &[], &[])),
+        RejectKind::Empty
+    );
+    let e = joint_command_from_state(&k, &n(&["elbow"]), &[0.0], &[], &[]).unwrap_err();
+    assert!(e.message.contains("elbow"), "{}", e.message);
+}
+
+#[test]
+fn trajectories_are_validated_and_sampled_like_joint_trajectory_controller() {
+    let k = names();
+    let lim = TrajectoryLimits {
+        max_duration: 10.0,
+        max_points: 10,
+    };
+    let pt = |p: &'static [f64], t: f64| RawPoint {
+        positions: p,
+        time_from_start: t,
+        ..Default::default()
+    };
+    let bad_time = trajectory_from_msg(&k, &k, &[pt(&[0.0, 0.0], 1.0), pt(&[0.0, 0.0], 1.0)], lim);
+    assert_eq!(bad_time.unwrap_err().kind, RejectKind::BadTiming);
+    let too_long = trajectory_from_msg(&k, &k, &[pt(&[0.0, 0.0], 11.0)], lim);
+    assert_eq!(too_long.unwrap_err().kind, RejectKind::BadTiming);
+    let nan = trajectory_from_msg(&k, &k, &[pt(&[f64::NAN, 0.0], 1.0)], lim);
+    assert_eq!(nan.unwrap_err().kind, RejectKind::NonFinite);
+    assert_eq!(
+        trajectory_from_msg(&k, &k, &[], lim).unwrap_err().kind,
+        RejectKind::Empty
+    );
+
+    // linear from the activation state to the first point, then between
+    let t = trajectory_from_msg(
+        &k,
+        &k,
+        &[pt(&[0.02, 0.03], 1.0), pt(&[0.04, 0.01], 3.0)],
+        lim,
+    )
+    .unwrap();
+    let mut out = [0.0; 2];
+    let q0 = [0.0, 0.05];
+    t.sample(&q0, 0.5, &mut out);
+    assert!((out[0] - 0.01).abs() < 1e-15 && (out[1] - 0.04).abs() < 1e-15);
+    t.sample(&q0, 2.0, &mut out);
+    assert!((out[0] - 0.03).abs() < 1e-15 && (out[1] - 0.02).abs() < 1e-15);
+    t.sample(&q0, 5.0, &mut out);
+    assert_eq!(out, [0.04, 0.01]);
+
+    // cubic Hermite with velocities reproduces a cubic exactly:
+    // q(t) = t³ − t on [1, 2] has q(1) = 0, q'(1) = 2, q(2) = 6, q'(2) = 11
+    let h = Trajectory {
+        joints: vec![0],
+        points: vec![
+            TrajectoryPoint {
+                time: 1.0,
+                positions: vec![0.0],
+                velocities: Some(vec![2.0]),
+            },
+            TrajectoryPoint {
+                time: 2.0,
+                positions: vec![6.0],
+                velocities: Some(vec![11.0]),
+            },
+        ],
+    };
+    for s in [1.1, 1.25, 1.5, 1.9] {
+        let mut o = [0.0];
+        h.sample(&[0.0], s, &mut o);
+        let exact: f64 = s * s * s - s;
+        assert!((o[0] - exact).abs() < 1e-12, "t={s}: {} vs {exact}", o[0]);
+    }
+}
+
+#[test]
+fn netns_check_accepts_only_a_lone_loopback_up_with_multicast() {
+    use rheograsp::node::netns::{check_in, NetnsError};
+    let d = tempfile::tempdir().unwrap();
+    let mk = |name: &str, flags: &str| {
+        std::fs::create_dir_all(d.path().join(name)).unwrap();
+        std::fs::write(d.path().join(name).join("flags"), flags).unwrap();
+    };
+    mk("lo", "0x1009\n"); // UP | LOOPBACK | MULTICAST
+    assert_eq!(check_in(d.path()), Ok(()));
+    mk("lo", "0x9\n");
+    assert!(matches!(
+        check_in(d.path()),
+        Err(NetnsError::LoopbackNotReady(_))
+    ));
+    mk("lo", "0x1008\n");
+    assert!(matches!(
+        check_in(d.path()),
+        Err(NetnsError::LoopbackNotReady(_))
+    ));
+    mk("lo", "0x1009\n");
+    mk("eth0", "0x1003\n");
+    assert!(
+        matches!(check_in(d.path()), Err(NetnsError::OtherInterfaces(s)) if s.contains("eth0"))
+    );
+}
+
+#[test]
+fn messages_carry_the_snapshot_in_ros_conventions() {
+    let mut sim = ToyGripper::new();
+    sim.apply(&JointCommand {
+        targets: vec![
+            JointTarget {
+                joint: 0,
+                position: 0.0,
+                max_effort: Some(4.0),
+            },
+            JointTarget {
+                joint: 1,
+                position: 0.0,
+                max_effort: Some(1.0),
+            },
+        ],
+    })
+    .unwrap();
+    let mut snap = sim.snapshot();
+    for _ in 0..2000 {
+        snap = sim.step(1e-3).unwrap();
+    }
+    // right link frame is turned by π about z: a world force (0, −f, 0)
+    // reads (0, f, 0) in it; torque about the link origin likewise
+    let c = convert::contact_wrench(&snap.contacts[1], "right_finger", 7);
+    let f = 1.0;
+    assert!((c.wrench.force.y - f).abs() < 1e-9 && c.wrench.force.x.abs() < 1e-12);
+    assert!((c.wrench.torque.x - LINK_Z * f).abs() < 1e-9);
+    assert_eq!(c.header.frame_id, "right_finger");
+    assert_eq!((c.header.stamp.sec, c.header.stamp.nanosec), (0, 7));
+    // the same wrench rotated back to the world frame by the quaternion of
+    // /tf gives the world force
+    let tf = convert::tf_moving(&snap, sim.frames(), "p/", 0);
+    assert_eq!(tf.transforms[1].header.frame_id, "p/base_link");
+    assert_eq!(tf.transforms[1].child_frame_id, "p/right_finger");
+    let q = &tf.transforms[1].transform.rotation;
+    let rot =
+        nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(q.w, q.x, q.y, q.z));
+    let f_w = rot * Vector3::new(c.wrench.force.x, c.wrench.force.y, c.wrench.force.z);
+    assert!((f_w - Vector3::new(0.0, -f, 0.0)).norm() < 1e-9);
+
+    let cloud = convert::node_cloud(&snap, "world", 0);
+    assert_eq!(cloud.width as usize, N_RING + 1);
+    assert_eq!(cloud.row_step as usize, cloud.data.len());
+    let (pos, contact) = sim.nodes();
+    for (k, (p, c)) in pos.iter().zip(&contact).enumerate() {
+        let o = k * cloud.point_step as usize;
+        let y = f32::from_le_bytes(cloud.data[o + 4..o + 8].try_into().unwrap());
+        assert_eq!(y, p[1] as f32);
+        assert_eq!(cloud.data[o + 12], u8::from(*c));
+    }
+    let m = convert::mesh_marker(&snap, "world", 0);
+    assert_eq!(m.points.len(), 3 * N_RING);
+    assert_eq!(m.type_, 11);
+}
+
+#[test]
+fn physics_thread_applies_commands_counts_and_resets() {
+    let mut cfg = NodeConfig::default();
+    cfg.clock.mode = ClockMode::Lockstep;
+    cfg.clock.publish_rate = 1000.0;
+    cfg.clock.mesh_rate = 100.0;
+    let (tx, mut rx) = tokio::sync::mpsc::channel(4);
+    let h = spawn_physics(Box::new(ToyGripper::new()), &cfg, tx, vec![]).unwrap();
+    let next = |rx: &mut tokio::sync::mpsc::Receiver<PhysicsOutput>| match rx.blocking_recv() {
+        Some(PhysicsOutput::Snapshot(p)) => p,
+        other => panic!("{other:?}"),
+    };
+    let first = next(&mut rx);
+    assert_eq!(first.command_seq, 0);
+    assert_eq!(first.snapshot.joint_position, vec![Q0, Q0]);
+    h.input
+        .try_send(PhysicsInput::Command {
+            seq: 7,
+            cmd: JointCommand {
+                targets: vec![JointTarget {
+                    joint: 0,
+                    position: 0.03,
+                    max_effort: None,
+                }],
+            },
+        })
+        .unwrap();
+    // lockstep: every step published; the command shows within a few steps
+    let mut p = next(&mut rx);
+    let mut n = 0;
+    while p.command_seq != 7 {
+        p = next(&mut rx);
+        n += 1;
+        assert!(n < 20, "command not applied");
+    }
+    // from then on the left finger closes at V_MAX per second of sim time
+    let (t1, q1) = (p.snapshot.time, p.snapshot.joint_position[0]);
+    for _ in 0..50 {
+        p = next(&mut rx);
+    }
+    let speed = (q1 - p.snapshot.joint_position[0]) / (p.snapshot.time - t1);
+    assert!((speed - V_MAX).abs() < 1e-9, "closing speed {speed}");
+    assert_eq!(
+        p.stamp_ns,
+        (p.snapshot.time * 1e9).round() as i64,
+        "lockstep stamps are sim time"
+    );
+    // out-of-range target: refused by the simulation, counted
+    h.input
+        .try_send(PhysicsInput::Command {
+            seq: 8,
+            cmd: JointCommand {
+                targets: vec![JointTarget {
+                    joint: 0,
+                    position: 1.0,
+                    max_effort: None,
+                }],
+            },
+        })
+        .unwrap();
+    let (rtx, rrx) = tokio::sync::oneshot::channel();
+    h.input
+        .try_send(PhysicsInput::Reset { reply: rtx })
+        .unwrap();
+    let mut p = next(&mut rx);
+    while p.snapshot.time > 0.0 {
+        p = next(&mut rx);
+    }
+    rrx.blocking_recv().unwrap();
+    assert_eq!(p.snapshot.joint_position, vec![Q0, Q0]);
+    assert_eq!(
+        h.stats
+            .commands_rejected
+            .load(std::sync::atomic::Ordering::Relaxed),
+        1
+    );
+    assert_eq!(h.stats.resets.load(std::sync::atomic::Ordering::Relaxed), 1);
+    h.stop.store(true, std::sync::atomic::Ordering::Relaxed);
+    drop(rx);
+    h.thread.join().unwrap();
+}
