@@ -88,12 +88,15 @@ fn decode_to_json(type_name: &str, data: &[u8]) -> Value {
     }
 }
 
+/// (schema name, schema encoding, schema text, message encoding, channel metadata)
+type ChannelInfo = (String, String, String, String, BTreeMap<String, String>);
+
 struct ReadBag {
     profile: String,
     /// (topic, type, stamp, message as JSON) in file order.
     messages: Vec<(String, String, u64, Value)>,
     /// topic -> (schema name, schema encoding, schema text, message encoding, channel metadata)
-    channels: BTreeMap<String, (String, String, String, String, BTreeMap<String, String>)>,
+    channels: BTreeMap<String, ChannelInfo>,
     rosbag2_metadata: BTreeMap<String, String>,
     stats_count: u64,
     chunk_indexes: usize,
