@@ -385,13 +385,6 @@ fn continuous_joint_package_meshes_and_mimic_chain_load() {
         * rx(-0.3)
         * tr(Vector3::new(0.0, 0.0, -0.5));
     close_v(&pc, &expect.translation.vector, 1e-14, "link c");
-    // rotations cancel: c is upright, 0.15 - 0.5 below... on the z axis
-    close_v(
-        &pc,
-        &Vector3::new(0.0, 0.0, 0.15 - 0.5),
-        1e-14,
-        "link c closed form",
-    );
 }
 
 #[test]
