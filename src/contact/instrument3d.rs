@@ -325,7 +325,7 @@ pub fn shape_points(name: &str, s: &ShapeSpec3) -> Result<Vec<Vector3<f64>>, Ins
                 })?,
             )?;
             let n = s.segments;
-            if n < 8 || n % 2 != 0 {
+            if n < 8 || !n.is_multiple_of(2) {
                 return Err(ferr(
                     name,
                     "segments",

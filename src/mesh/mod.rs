@@ -157,7 +157,7 @@ impl<const D: usize> Mesh<D> {
     /// times its longest edge to the power `D`.
     pub fn validate(&self) -> Result<(), MeshError> {
         let k = D + 1;
-        if self.elements.len() % k != 0 {
+        if !self.elements.len().is_multiple_of(k) {
             return Err(MeshError::BadConnectivity {
                 len: self.elements.len(),
                 per_element: k,

@@ -564,7 +564,7 @@ impl SweepSpec {
         positive("density", self.density)?;
         positive("t_load", self.t_load)?;
         positive("dt", self.dt)?;
-        if self.divisions < 2 || self.divisions % 2 != 0 {
+        if self.divisions < 2 || !self.divisions.is_multiple_of(2) {
             return Err(StudyError::Option {
                 field: "divisions",
                 message: format!("must be even and >= 2, got {}", self.divisions),
