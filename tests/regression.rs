@@ -22,6 +22,17 @@
 //! with a cheaper sampling: a coarser mesh [6, 2, 9] and a 20 s hold instead
 //! of 182.06 s, with everything else as shipped.
 //!
+//! Nonlinear studies (push-and-roll with co-rotational and Green strain, the
+//! Fig. 3.4/3.5 sweeps) are compared within 1e-6 relative instead: their
+//! Newton iteration stops at a residual tolerance (`NewtonOptions`), and the
+//! modified Newton of the implicit solver (tangent reused across iterations
+//! and steps) stops at a different iterate inside that tolerance than the
+//! full Newton that wrote the record. Measured: 1.2e-8 relative on the
+//! co-rotational roll angle, up to 3.6e-7 on the force sweep's residual
+//! dents (a small remainder of large displacements); see the README's
+//! regression paragraph.
+//! Every linear run (Cauchy strain) and every 3D trial still agrees to 1e-9.
+//!
 //! To rewrite the record (only when a difference is understood and
 //! explained in the README): `REGRESSION_RECORD=1 cargo test --test regression`.
 
@@ -276,11 +287,18 @@ fn scale(v: &Value) -> f64 {
 }
 
 /// Compares `got` with `want`, pushing each disagreement into `diffs`.
-fn compare(path: &str, got: &Value, want: &Value, series_scale: f64, diffs: &mut Vec<String>) {
+fn compare(
+    path: &str,
+    got: &Value,
+    want: &Value,
+    series_scale: f64,
+    rel: f64,
+    diffs: &mut Vec<String>,
+) {
     match (got, want) {
         (Value::Number(a), Value::Number(b)) => {
             let (a, b) = (a.as_f64().unwrap(), b.as_f64().unwrap());
-            let tol = 1e-9 * b.abs().max(series_scale);
+            let tol = rel * b.abs().max(series_scale);
             if (a - b).abs() > tol {
                 diffs.push(format!("{path}: got {a:e}, recorded {b:e}"));
             }
@@ -296,7 +314,7 @@ fn compare(path: &str, got: &Value, want: &Value, series_scale: f64, diffs: &mut
             }
             let s = series_scale.max(scale(want));
             for (i, (x, y)) in a.iter().zip(b).enumerate() {
-                compare(&format!("{path}[{i}]"), x, y, s, diffs);
+                compare(&format!("{path}[{i}]"), x, y, s, rel, diffs);
             }
         }
         (Value::Object(a), Value::Object(b)) => {
@@ -309,7 +327,7 @@ fn compare(path: &str, got: &Value, want: &Value, series_scale: f64, diffs: &mut
                     0.0
                 };
                 match a.get(k) {
-                    Some(x) => compare(&format!("{path}.{k}"), x, y, floor, diffs),
+                    Some(x) => compare(&format!("{path}.{k}"), x, y, floor, rel, diffs),
                     None => diffs.push(format!("{path}.{k}: missing")),
                 }
             }
@@ -319,6 +337,18 @@ fn compare(path: &str, got: &Value, want: &Value, series_scale: f64, diffs: &mut
                 diffs.push(format!("{path}: got {a}, recorded {b}"));
             }
         }
+    }
+}
+
+/// Relative tolerance of a case: 1e-9, or 1e-6 for the nonlinear studies
+/// whose Newton iteration stops inside its tolerance (module docs).
+fn tolerance(name: &str) -> f64 {
+    let newton_study = name.starts_with("study-")
+        && (name.contains("corotational") || name.contains("green") || name.contains("sweep"));
+    if newton_study {
+        1e-6
+    } else {
+        1e-9
     }
 }
 
@@ -355,7 +385,7 @@ fn shipped_runs_agree_with_the_regression_record() {
         )
         .unwrap();
         let mut diffs = Vec::new();
-        compare(name, &got, &want, 0.0, &mut diffs);
+        compare(name, &got, &want, 0.0, tolerance(name), &mut diffs);
         println!(
             "{name}: {} ({:.2} s)",
             if diffs.is_empty() { "ok" } else { "DIFFERS" },

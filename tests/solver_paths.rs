@@ -5,12 +5,12 @@
 //! moved to another thread against one that stays, and the Newton fields of
 //! the step report.
 
-use rheograsp::scenario::study::slab_3d;
 use rheograsp::fem::{
     ConstraintSet, FeModel, ImplicitSolver, NewtonOptions, State, StepReport, StrainMeasure,
     Trajectory,
 };
 use rheograsp::material::{FiveElement, MaterialPresets};
+use rheograsp::scenario::study::slab_3d;
 
 fn sweets1() -> FiveElement {
     MaterialPresets::shipped()

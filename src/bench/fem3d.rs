@@ -5,8 +5,8 @@
 
 use super::rss_mb;
 use anyhow::Result;
-use rheograsp::scenario::study::bench_3d_slab;
 use rheograsp::fem::StrainMeasure;
+use rheograsp::scenario::study::bench_3d_slab;
 
 /// Cells of the slab: 12 × 4 × 18 × 6 = 5,184 tetrahedra.
 pub const SLAB_DIVISIONS: [usize; 3] = [12, 4, 18];
