@@ -1,3 +1,4 @@
+#![allow(clippy::needless_range_loop)] // link index loops mirror the FK formulas
 //! Grasp dynamics of URDF hands on a rapier multibody (and the kinematic
 //! mode): poses agree with forward kinematics, closing on nothing reaches
 //! the target within the velocity limit, a finger stalls where the load

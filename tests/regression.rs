@@ -64,7 +64,7 @@ fn every<T: Clone>(v: &[T], count: usize) -> Vec<T> {
     }
     let step = (v.len() / count.max(1)).max(1);
     let mut out: Vec<T> = v.iter().step_by(step).cloned().collect();
-    if (v.len() - 1) % step != 0 {
+    if !(v.len() - 1).is_multiple_of(step) {
         out.push(v[v.len() - 1].clone());
     }
     out

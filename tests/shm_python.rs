@@ -134,7 +134,7 @@ fn fill_step(s: &mut StateSample, k: u64) {
             (1e-4 * k as f64) as f32,
             (-1e-3 * i as f64) as f32,
         ];
-        s.node_contact[i] = u8::from((i as u64 + k) % 3 == 0);
+        s.node_contact[i] = u8::from((i as u64 + k).is_multiple_of(3));
     }
 }
 

@@ -80,6 +80,9 @@ pub enum WorldError {
 }
 
 /// The time integrator of a world.
+// One integrator per world, held inline (never in a collection): the size
+// difference between the variants costs nothing.
+#[allow(clippy::large_enum_variant)]
 pub enum Integrator {
     /// Backward Euler + exact exponential branch update, exact constraints.
     Implicit(ImplicitSolver),
