@@ -671,3 +671,119 @@ fn unloading_rule_switches_at_retraction_and_green_strain_runs() {
     }
     eprintln!("ball, Green strain: peak {peak} N, loss {l} s");
 }
+
+/// Issue 11 item 7, consistency of curved contact: the ball scene is
+/// stepped once with its instrument; every step's touching nodes and their
+/// displacements at the step end are recorded. A second world of the same
+/// object has no instrument: each step, exactly those nodes are prescribed
+/// to the recorded displacements (constant targets, exact at the step end)
+/// and κ is set where the first run switched it. The forces that hold the
+/// prescribed nodes must equal the ball's contact force (1e-6 of the
+/// peak) at every step, and the two final states must agree: the contact
+/// engine's rows, multipliers and wrench sums are then those of a plain
+/// constrained solve, for a curved instrument whose contact set grows and
+/// shrinks node by node. The ball world (Cauchy strain) takes the
+/// superposition fast path, the plain world a direct constrained solve, so
+/// this also checks the superposed multipliers against the KKT ones.
+/// Catches (tried once) the forces of the nodes that touched in this very
+/// step left out of the wrench sum: worst difference 9.0e-3 of the peak.
+#[test]
+fn ball_contact_forces_equal_prescribing_the_touched_nodes() {
+    use rheograsp::fem::Trajectory;
+    use rheograsp::scenario::scene::{scene_clock, scene_world};
+    use rheograsp::scene::run3d::scene3d_params;
+    use rheograsp::world::StepInputs;
+
+    let setup = ball_setup(Vector3::zeros());
+    let p = scene3d_params(&setup);
+    let mut world = scene_world(&setup.model, &setup.instruments, &[], &p);
+    let mut clock = scene_clock(&setup.model, &setup.instruments, &p);
+    // per step: h, t_end, touched (node, u), ball force, κ switched
+    struct Rec {
+        h: f64,
+        t_end: Option<f64>,
+        touched: Vec<(usize, [f64; 3])>,
+        force: Vector3<f64>,
+        switched: bool,
+    }
+    let mut recs = Vec::new();
+    while !clock.done(world.time()) {
+        let plan = clock.plan(world.time());
+        let out = world
+            .step(
+                plan.h,
+                &StepInputs {
+                    poses: vec![],
+                    t_end: plan.lands_on,
+                },
+            )
+            .unwrap();
+        clock.advance(&plan);
+        let u = &world.state().u;
+        let touched = world
+            .contacts()
+            .iter()
+            .map(|c| (c.node, [u[3 * c.node], u[3 * c.node + 1], u[3 * c.node + 2]]))
+            .collect();
+        recs.push(Rec {
+            h: plan.h,
+            t_end: plan.lands_on,
+            touched,
+            force: out.wrenches[0].force,
+            switched: out.kappa_switched,
+        });
+    }
+    let u_ball = world.state().u.clone();
+    let peak = recs.iter().map(|r| r.force.norm()).fold(0.0, f64::max);
+    assert!(peak > 0.0);
+    assert!(recs.iter().any(|r| r.touched.len() > 4), "contact set never grew");
+
+    let mut plain = scene_world(&setup.model, &[], &[], &p);
+    let mut worst: f64 = 0.0;
+    let mut compared = 0;
+    for r in &recs {
+        plain.remove_group("held");
+        for &(node, u) in &r.touched {
+            for (k, &uk) in u.iter().enumerate() {
+                plain.prescribe(3 * node + k, Trajectory::constant(uk), "held");
+            }
+        }
+        let out = plain
+            .step(
+                r.h,
+                &StepInputs {
+                    poses: vec![],
+                    t_end: r.t_end,
+                },
+            )
+            .unwrap();
+        let held = match plain.group("held") {
+            Some(g) if !r.touched.is_empty() => {
+                let f = &out.group_forces[g];
+                Vector3::new(f[0], f[1], f[2])
+            }
+            _ => Vector3::zeros(),
+        };
+        worst = worst.max((held - r.force).norm() / peak);
+        if r.force.norm() > 0.1 * peak {
+            compared += 1;
+        }
+        if r.switched {
+            plain.set_kappa(rheograsp::material::Kappa::Unloading);
+        }
+    }
+    let u_plain = &plain.state().u;
+    let scale = u_ball.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    let du = u_ball
+        .iter()
+        .zip(u_plain)
+        .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+    eprintln!(
+        "ball vs prescribed nodes: {} steps, {compared} with > 10 % of the peak {peak} N, worst force difference {worst:.2e} of the peak, final displacement {:.2e} of max",
+        recs.len(),
+        du / scale
+    );
+    assert!(compared > 10);
+    assert!(worst < 1e-6, "worst {worst:e}");
+    assert!(du < 1e-6 * scale, "final displacement differs by {du:e} m");
+}
