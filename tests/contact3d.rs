@@ -723,7 +723,12 @@ fn ball_contact_forces_equal_prescribing_the_touched_nodes() {
         let touched = world
             .contacts()
             .iter()
-            .map(|c| (c.node, [u[3 * c.node], u[3 * c.node + 1], u[3 * c.node + 2]]))
+            .map(|c| {
+                (
+                    c.node,
+                    [u[3 * c.node], u[3 * c.node + 1], u[3 * c.node + 2]],
+                )
+            })
             .collect();
         recs.push(Rec {
             h: plan.h,
@@ -736,7 +741,10 @@ fn ball_contact_forces_equal_prescribing_the_touched_nodes() {
     let u_ball = world.state().u.clone();
     let peak = recs.iter().map(|r| r.force.norm()).fold(0.0, f64::max);
     assert!(peak > 0.0);
-    assert!(recs.iter().any(|r| r.touched.len() > 4), "contact set never grew");
+    assert!(
+        recs.iter().any(|r| r.touched.len() > 4),
+        "contact set never grew"
+    );
 
     let mut plain = scene_world(&setup.model, &[], &[], &p);
     let mut worst: f64 = 0.0;
@@ -786,4 +794,383 @@ fn ball_contact_forces_equal_prescribing_the_touched_nodes() {
     assert!(compared > 10);
     assert!(worst < 1e-6, "worst {worst:e}");
     assert!(du < 1e-6 * scale, "final displacement differs by {du:e} m");
+}
+
+/// Energy balance of both shipped 3D contact scenes (issue 11 item 6: the
+/// ball is a curved instrument, the box a flat one): stepped through their
+/// `World` at h = 20 ms, the work the instrument does on the object
+/// (trapezoid of F·Δp with the wrench and pose of each step end; the
+/// shipped instruments do not rotate, which the test checks) plus the work
+/// of gravity equals the energy in the Maxwell springs + what the dashpots
+/// dissipated + the kinetic energy, within 1 % over the run and per phase
+/// (between the waypoint times). The terms are computed here from the
+/// displacement history alone (`energy_3d`: reference tetrahedra, Cauchy
+/// strain, the normalized isotropic D̂ of γ, the exact Maxwell branch
+/// solution for a strain linear over the step); the branch stresses it
+/// reconstructs must equal the solver's at the end (1e-8). The trapezoid
+/// is second order: the ball's retraction-phase imbalance must shrink with
+/// order 1.5–2.5 from h = 50 ms (1.6 %) to 20 ms (0.26 %).
+///
+/// This test found a clock bug: after 21,000 steps the time had drifted
+/// 6e-10 s from the retraction event, the step ended just short of it and
+/// the next was ~1e-10 s long, upsetting 9 contacts (box imbalance 1.35 %
+/// at 10 ms); the clock now snaps within 1e-6 h. Catches (tried once) the
+/// dashpot c3 dropped from the dissipation (ball imbalance 0.2 % → 1.6 %),
+/// and κ ignored (loading viscosities kept after the switch: ball branch
+/// reconstruction off by 57 %, imbalance 3.6 %).
+#[test]
+fn shipped_3d_scenes_balance_energy() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("config/scenes3d");
+    let mut files: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
+    files.sort();
+    assert!(files.len() >= 2);
+    for file in files {
+        let name = file.file_name().unwrap().to_string_lossy().into_owned();
+        let en = run_energy_3d(&file, 0.02);
+        let last = en.work.len() - 1;
+        let bal = |k: usize| {
+            en.work[k] + en.work_gravity[k] - en.spring[k] - en.dissipated[k] - en.kinetic[k]
+        };
+        let scale = en.work[last].abs().max(en.dissipated[last]);
+        println!(
+            "{name}: {last} steps, W {:.4e} J, W_g {:.2e} J, spring {:.4e} J, dissipated {:.4e} J, kinetic {:.1e} J, imbalance {:.2e}, branch reconstruction {:.1e}",
+            en.work[last],
+            en.work_gravity[last],
+            en.spring[last],
+            en.dissipated[last],
+            en.kinetic[last],
+            bal(last) / scale,
+            en.branch_err
+        );
+        assert!(
+            en.branch_err <= 1e-8,
+            "{name}: branch reconstruction off by {:e}",
+            en.branch_err
+        );
+        assert!(scale > 0.0);
+        assert!(
+            bal(last).abs() <= 0.01 * scale,
+            "{name}: imbalance {:.3e} of {scale:.3e} J",
+            bal(last)
+        );
+        for (t0, t1, imb, phase_scale) in phase_imbalances(&en, &en.cuts) {
+            println!(
+                "  phase {t0:.2}–{t1:.2} s: imbalance {:.2e} of {phase_scale:.3e} J",
+                imb / phase_scale.max(1e-300)
+            );
+            assert!(
+                imb.abs() <= 0.01 * phase_scale.max(1e-3 * scale),
+                "{name}, phase {t0}–{t1} s: imbalance {imb:.3e} of {phase_scale:.3e} J"
+            );
+        }
+        if name.starts_with("ball") {
+            // second order of the work quadrature: the retraction phase
+            let coarse = run_energy_3d(&file, 0.05);
+            let worst = |e: &Energy3d| {
+                phase_imbalances(e, &e.cuts)
+                    .iter()
+                    .map(|p| (p.2 / p.3).abs())
+                    .fold(0.0, f64::max)
+            };
+            let (a, b) = (worst(&coarse), worst(&en));
+            let order = (a / b).ln() / (0.05f64 / 0.02).ln();
+            println!("  worst phase imbalance {a:.2e} (50 ms) → {b:.2e} (20 ms): order {order:.2}");
+            assert!((1.5..=2.5).contains(&order), "order {order}");
+        }
+    }
+}
+
+/// (t0, t1, imbalance, scale) of each phase between `cuts`.
+fn phase_imbalances(en: &Energy3d, cuts: &[f64]) -> Vec<(f64, f64, f64, f64)> {
+    let bal = |k: usize| {
+        en.work[k] + en.work_gravity[k] - en.spring[k] - en.dissipated[k] - en.kinetic[k]
+    };
+    let mut out = Vec::new();
+    let mut k0 = 0;
+    for &c in cuts {
+        let k1 = en.t.iter().position(|&t| t >= c - 1e-9).unwrap();
+        if k1 <= k0 {
+            continue;
+        }
+        let d = |v: &[f64]| v[k1] - v[k0];
+        let phase_scale = d(&en.work)
+            .abs()
+            .max(d(&en.dissipated))
+            .max(d(&en.spring).abs());
+        out.push((en.t[k0], en.t[k1], bal(k1) - bal(k0), phase_scale));
+        k0 = k1;
+    }
+    out
+}
+
+/// Runs a shipped 3D scene through its World at a fixed step `h` and
+/// returns its energy terms (and the branch reconstruction error).
+fn run_energy_3d(file: &std::path::Path, h: f64) -> Energy3d {
+    use rheograsp::scenario::scene::{scene_clock, scene_world};
+    use rheograsp::scene::run3d::scene3d_params;
+    use rheograsp::world::StepInputs;
+    let mut setup = load_scene3d(file).unwrap();
+    setup.settings.dt = Some(h);
+    setup.settings.dt_min = h;
+    for inst in &setup.instruments {
+        assert!(
+            inst.path.waypoints.iter().all(|w| w.r == [0.0; 3]),
+            "{}: a rotating instrument needs the M·Δθ work term",
+            file.display()
+        );
+    }
+    let p = scene3d_params(&setup);
+    let mut world = scene_world(&setup.model, &setup.instruments, &[], &p);
+    let mut clock = scene_clock(&setup.model, &setup.instruments, &p);
+    let ni = setup.instruments.len();
+    let mut hist = History3 {
+        t: vec![0.0],
+        u: vec![world.state().u.clone()],
+        unloading: Vec::new(),
+        force: vec![vec![Vector3::zeros(); ni]],
+        p: vec![(0..ni).map(|i| world.pose(i, 0.0).p_WI).collect()],
+    };
+    while !clock.done(world.time()) {
+        let plan = clock.plan(world.time());
+        hist.unloading
+            .push(world.state().kappa == rheograsp::material::Kappa::Unloading);
+        let out = world
+            .step(
+                plan.h,
+                &StepInputs {
+                    poses: vec![],
+                    t_end: plan.lands_on,
+                },
+            )
+            .unwrap();
+        clock.advance(&plan);
+        let t = world.time();
+        hist.t.push(t);
+        hist.u.push(world.state().u.clone());
+        hist.force
+            .push(out.wrenches.iter().map(|w| w.force).collect());
+        hist.p
+            .push((0..ni).map(|i| world.pose(i, t).p_WI).collect());
+    }
+    let mut en = energy_3d(&setup.model, &hist);
+    let berr = en
+        .branch_end
+        .iter()
+        .zip(&world.state().branch)
+        .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+    en.branch_err = berr / en.branch_max;
+    let mut cuts: Vec<f64> = setup
+        .instruments
+        .iter()
+        .flat_map(|i| i.path.waypoints.iter().map(|w| w.t))
+        .filter(|&t| t > 0.0 && t < setup.settings.duration)
+        .collect();
+    cuts.push(setup.settings.duration);
+    cuts.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    cuts.dedup_by(|a, b| (*a - *b).abs() < 1e-9);
+    en.cuts = cuts;
+    en
+}
+
+/// What a 3D world run leaves for the energy balance: per step end.
+struct History3 {
+    t: Vec<f64>,
+    u: Vec<Vec<f64>>,
+    /// κ = −1 during step k (from its start state).
+    unloading: Vec<bool>,
+    /// Force of each instrument on the object (N).
+    force: Vec<Vec<Vector3<f64>>>,
+    /// Reference point of each instrument (m).
+    p: Vec<Vec<Vector3<f64>>>,
+}
+
+/// Energy terms over a history (see `shipped_3d_scenes_balance_energy`).
+struct Energy3d {
+    t: Vec<f64>,
+    work: Vec<f64>,
+    work_gravity: Vec<f64>,
+    spring: Vec<f64>,
+    dissipated: Vec<f64>,
+    kinetic: Vec<f64>,
+    /// Reconstructed branch stresses at the end, ((e*2+i)*6+k).
+    branch_end: Vec<f64>,
+    branch_max: f64,
+    /// Largest |reconstructed − solver| branch stress, relative to the largest.
+    branch_err: f64,
+    /// Phase boundaries (waypoint times and the end).
+    cuts: Vec<f64>,
+}
+
+/// Per tetrahedron (reference geometry, Cauchy strain, Voigt
+/// (xx, yy, zz, yz, zx, xy) with engineering shear, Eq. 3.29): ε = B u with
+/// B from the shape-function gradients; D̂ = λ̂ 1 1ᵀ + μ̂ diag(2,2,2,1,1,1),
+/// λ̂ = γ/((1+γ)(1−2γ)), μ̂ = 1/(2(1+γ)). Over a step of length h the
+/// strain rate is constant, so each Maxwell branch σ̇ + σ/τ = E D̂ ε̇ has
+/// σ(s) = e^{−s/τ} σ_n + E τ (1 − e^{−s/τ}) D̂ ε̇; the spring stores
+/// ½ σᵀ(E D̂)⁻¹σ, the dashpot dissipates ∫ σᵀ(c D̂)⁻¹σ ds (Simpson, 8
+/// intervals), the dashpot c3 dissipates c3 ε̇ᵀD̂ε̇ h; c = c_i ± α_i by κ.
+/// Kinetic energy with lumped masses (ρV/4 per node), v = Δu/h.
+fn energy_3d(model: &FeModel<3>, hist: &History3) -> Energy3d {
+    use nalgebra::{Matrix6, Vector6};
+    let mesh = &model.mesh;
+    let n = mesh.n_nodes();
+    struct El {
+        ids: [usize; 4],
+        grad: [Vector3<f64>; 4],
+        vol: f64,
+        d: Matrix6<f64>,
+        dinv: Matrix6<f64>,
+        m: rheograsp::material::FiveElement,
+    }
+    let els: Vec<El> = mesh
+        .element_iter()
+        .enumerate()
+        .map(|(e, ids)| {
+            let x = [0, 1, 2, 3].map(|a| mesh.nodes[ids[a]]);
+            let j = Matrix3::from_columns(&[x[1] - x[0], x[2] - x[0], x[3] - x[0]]);
+            let vol = j.determinant() / 6.0;
+            assert!(vol > 0.0, "element {e} inverted");
+            let jinv = j.try_inverse().unwrap();
+            // ∇N_a = J⁻ᵀ ∇ξ N_a
+            let g1 = jinv.row(0).transpose();
+            let g2 = jinv.row(1).transpose();
+            let g3 = jinv.row(2).transpose();
+            let g0 = -(g1 + g2 + g3);
+            let m = model.materials[mesh.regions[e]];
+            let g = m.gamma;
+            let lam = g / ((1.0 + g) * (1.0 - 2.0 * g));
+            let mu = 1.0 / (2.0 * (1.0 + g));
+            let mut d = Matrix6::zeros();
+            for a in 0..3 {
+                for b in 0..3 {
+                    d[(a, b)] = lam;
+                }
+                d[(a, a)] += 2.0 * mu;
+                d[(a + 3, a + 3)] = mu;
+            }
+            El {
+                ids: [ids[0], ids[1], ids[2], ids[3]],
+                grad: [g0, g1, g2, g3],
+                vol,
+                d,
+                dinv: d.try_inverse().unwrap(),
+                m,
+            }
+        })
+        .collect();
+    let mut mass = vec![0.0; n];
+    for (e, el) in els.iter().enumerate() {
+        let rho = model.densities[mesh.regions[e]];
+        for &a in &el.ids {
+            mass[a] += rho * el.vol / 4.0;
+        }
+    }
+    let strain = |el: &El, du: &dyn Fn(usize, usize) -> f64| -> Vector6<f64> {
+        let mut h = Matrix3::zeros(); // ∂u_i/∂x_j
+        for (a, &node) in el.ids.iter().enumerate() {
+            for i in 0..3 {
+                for jj in 0..3 {
+                    h[(i, jj)] += du(node, i) * el.grad[a][jj];
+                }
+            }
+        }
+        Vector6::new(
+            h[(0, 0)],
+            h[(1, 1)],
+            h[(2, 2)],
+            h[(1, 2)] + h[(2, 1)],
+            h[(2, 0)] + h[(0, 2)],
+            h[(0, 1)] + h[(1, 0)],
+        )
+    };
+    let g = model.options.gravity;
+    let mut sig = vec![[Vector6::<f64>::zeros(); 2]; els.len()];
+    let mut out = Energy3d {
+        t: hist.t.clone(),
+        work: vec![0.0],
+        work_gravity: vec![0.0],
+        spring: vec![0.0],
+        dissipated: vec![0.0],
+        kinetic: vec![0.0],
+        branch_end: Vec::new(),
+        branch_max: 0.0,
+        branch_err: f64::NAN,
+        cuts: Vec::new(),
+    };
+    for step in 1..hist.t.len() {
+        let h = hist.t[step] - hist.t[step - 1];
+        let (u0, u1) = (&hist.u[step - 1], &hist.u[step]);
+        let unloading = hist.unloading[step - 1];
+        let mut dis = 0.0;
+        let mut spring = 0.0;
+        for (e, el) in els.iter().enumerate() {
+            let rate = strain(el, &|a, k| (u1[3 * a + k] - u0[3 * a + k]) / h);
+            let drate = el.d * rate;
+            let es = [el.m.E1, el.m.E2];
+            let cs = if unloading {
+                [el.m.c1 - el.m.alpha1, el.m.c2 - el.m.alpha2]
+            } else {
+                [el.m.c1 + el.m.alpha1, el.m.c2 + el.m.alpha2]
+            };
+            for i in 0..2 {
+                let tau = cs[i] / es[i];
+                let s0 = sig[e][i];
+                let at = |s: f64| {
+                    let x = (-s / tau).exp();
+                    s0 * x + drate * (es[i] * tau * (1.0 - x))
+                };
+                let m = 8;
+                let mut acc = 0.0;
+                for j in 0..=m {
+                    let s = at(h * j as f64 / m as f64);
+                    let w = if j == 0 || j == m {
+                        1.0
+                    } else if j % 2 == 1 {
+                        4.0
+                    } else {
+                        2.0
+                    };
+                    acc += w * s.dot(&(el.dinv * s)) / cs[i];
+                }
+                dis += acc * h / (3.0 * m as f64) * el.vol;
+                sig[e][i] = at(h);
+                out.branch_max = sig[e][i]
+                    .iter()
+                    .fold(out.branch_max, |mx, x| mx.max(x.abs()));
+                spring += 0.5 * sig[e][i].dot(&(el.dinv * sig[e][i])) / es[i] * el.vol;
+            }
+            dis += el.m.c3 * rate.dot(&drate) * h * el.vol;
+        }
+        let mut kin = 0.0;
+        let mut wg = 0.0;
+        for a in 0..n {
+            let v = Vector3::new(
+                u1[3 * a] - u0[3 * a],
+                u1[3 * a + 1] - u0[3 * a + 1],
+                u1[3 * a + 2] - u0[3 * a + 2],
+            ) / h;
+            kin += 0.5 * mass[a] * v.norm_squared();
+            wg += -mass[a] * g * (u1[3 * a + 2] - u0[3 * a + 2]);
+        }
+        let mut w = 0.0;
+        for i in 0..hist.force[step].len() {
+            let f = 0.5 * (hist.force[step - 1][i] + hist.force[step][i]);
+            w += f.dot(&(hist.p[step][i] - hist.p[step - 1][i]));
+        }
+        out.work.push(out.work[step - 1] + w);
+        out.work_gravity.push(out.work_gravity[step - 1] + wg);
+        out.dissipated.push(out.dissipated[step - 1] + dis);
+        out.spring.push(spring);
+        out.kinetic.push(kin);
+    }
+    out.branch_end = sig
+        .iter()
+        .flat_map(|s| [s[0], s[1]])
+        .flat_map(|v| v.iter().copied().collect::<Vec<_>>())
+        .collect();
+    out
 }

@@ -117,15 +117,25 @@ impl Clock {
             self.h_max
         };
         let remaining = next_event - t;
-        let h = if (remaining - h_try).abs() <= 1e-9 * h_try {
+        // Snap window: a step that ends within SNAP·h of the event lands on
+        // it (with the nominal h, the end time passed as `t_end`). Times are
+        // sums of many steps, so they drift from the events by rounding
+        // (≈ 6e-10 s after 21,000 steps of 10 ms at t ≈ 211 s); a window
+        // narrower than that drift left a step ending just short of the
+        // event and then a step of ~1e-10 s, whose backward-Euler solve
+        // upsets contacts (found by the 3D energy balance test).
+        const SNAP: f64 = 1e-6;
+        let h = if (remaining - h_try).abs() <= SNAP * h_try {
             h_try
-        } else if remaining < h_try || remaining - h_try < 1e-9 * self.h_max {
+        } else if remaining < h_try * (1.0 + 1e-3) {
+            // short of the event, or so little beyond one step that the
+            // next would be a sliver: end on it (≤ 0.1 % over the cap)
             remaining
         } else {
             h_try
         };
         let t1 = t + h;
-        let lands = (t1 - next_event).abs() < 1e-9 * h.max(1e-12) || t1 >= next_event;
+        let lands = (t1 - next_event).abs() <= SNAP * h.max(1e-12) || t1 >= next_event;
         PlannedStep {
             h,
             lands_on: lands.then_some(next_event),
