@@ -692,7 +692,6 @@ fn ball_contact_forces_equal_prescribing_the_touched_nodes() {
     use rheograsp::fem::Trajectory;
     use rheograsp::scenario::scene::{scene_clock, scene_world};
     use rheograsp::scene::run3d::scene3d_params;
-    use rheograsp::world::StepInputs;
 
     let setup = ball_setup(Vector3::zeros());
     let p = scene3d_params(&setup);
@@ -707,18 +706,7 @@ fn ball_contact_forces_equal_prescribing_the_touched_nodes() {
         switched: bool,
     }
     let mut recs = Vec::new();
-    while !clock.done(world.time()) {
-        let plan = clock.plan(world.time());
-        let out = world
-            .step(
-                plan.h,
-                &StepInputs {
-                    poses: vec![],
-                    t_end: plan.lands_on,
-                },
-            )
-            .unwrap();
-        clock.advance(&plan);
+    step_to_end(&mut world, &mut clock, |world, plan, out| {
         let u = &world.state().u;
         let touched = world
             .contacts()
@@ -737,7 +725,7 @@ fn ball_contact_forces_equal_prescribing_the_touched_nodes() {
             force: out.wrenches[0].force,
             switched: out.kappa_switched,
         });
-    }
+    });
     let u_ball = world.state().u.clone();
     let peak = recs.iter().map(|r| r.force.norm()).fold(0.0, f64::max);
     assert!(peak > 0.0);
@@ -912,7 +900,6 @@ fn phase_imbalances(en: &Energy3d, cuts: &[f64]) -> Vec<(f64, f64, f64, f64)> {
 fn run_energy_3d(file: &std::path::Path, h: f64) -> Energy3d {
     use rheograsp::scenario::scene::{scene_clock, scene_world};
     use rheograsp::scene::run3d::scene3d_params;
-    use rheograsp::world::StepInputs;
     let mut setup = load_scene3d(file).unwrap();
     setup.settings.dt = Some(h);
     setup.settings.dt_min = h;
@@ -934,20 +921,11 @@ fn run_energy_3d(file: &std::path::Path, h: f64) -> Energy3d {
         force: vec![vec![Vector3::zeros(); ni]],
         p: vec![(0..ni).map(|i| world.pose(i, 0.0).p_WI).collect()],
     };
-    while !clock.done(world.time()) {
-        let plan = clock.plan(world.time());
-        hist.unloading
-            .push(world.state().kappa == rheograsp::material::Kappa::Unloading);
-        let out = world
-            .step(
-                plan.h,
-                &StepInputs {
-                    poses: vec![],
-                    t_end: plan.lands_on,
-                },
-            )
-            .unwrap();
-        clock.advance(&plan);
+    // κ of each step = κ at its start (the end state of the step before)
+    let mut unloading = false;
+    step_to_end(&mut world, &mut clock, |world, _, out| {
+        hist.unloading.push(unloading);
+        unloading = world.state().kappa == rheograsp::material::Kappa::Unloading;
         let t = world.time();
         hist.t.push(t);
         hist.u.push(world.state().u.clone());
@@ -955,7 +933,7 @@ fn run_energy_3d(file: &std::path::Path, h: f64) -> Energy3d {
             .push(out.wrenches.iter().map(|w| w.force).collect());
         hist.p
             .push((0..ni).map(|i| world.pose(i, t).p_WI).collect());
-    }
+    });
     let mut en = energy_3d(&setup.model, &hist);
     let berr = en
         .branch_end
@@ -1173,4 +1151,31 @@ fn energy_3d(model: &FeModel<3>, hist: &History3) -> Energy3d {
         .flat_map(|v| v.iter().copied().collect::<Vec<_>>())
         .collect();
     out
+}
+
+/// Steps a scene world to the end of its clock on the scripted paths,
+/// calling `f(world, plan, output)` after every step.
+fn step_to_end(
+    world: &mut rheograsp::world::World<3>,
+    clock: &mut rheograsp::world::Clock,
+    mut f: impl FnMut(
+        &rheograsp::world::World<3>,
+        &rheograsp::world::PlannedStep,
+        &rheograsp::world::StepOutput<3>,
+    ),
+) {
+    while !clock.done(world.time()) {
+        let plan = clock.plan(world.time());
+        let out = world
+            .step(
+                plan.h,
+                &rheograsp::world::StepInputs {
+                    poses: vec![],
+                    t_end: plan.lands_on,
+                },
+            )
+            .unwrap();
+        clock.advance(&plan);
+        f(world, &plan, &out);
+    }
 }
