@@ -747,7 +747,7 @@ fn ball_contact_forces_equal_prescribing_the_touched_nodes() {
         let out = plain
             .step(
                 r.h,
-                &StepInputs {
+                &rheograsp::world::StepInputs {
                     poses: vec![],
                     t_end: r.t_end,
                 },
