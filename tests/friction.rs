@@ -16,7 +16,7 @@
 //! mapping that does not land on the cone (wrong distance).
 
 use nalgebra::{SVector, Vector2, Vector3};
-use rheograsp::contact::friction::{classify, ContactMode, FrictionLaw};
+use rheograsp::contact::friction::{classify, ContactLaw, ContactMode};
 
 const G: f64 = 9.81;
 
@@ -24,7 +24,7 @@ const G: f64 = 9.81;
 /// normal `n` (pointing from the plate into the block), gravity `g_vec`,
 /// extra press `press` (N, along −n), explicit symplectic Euler with step h.
 fn slide<const D: usize>(
-    law: FrictionLaw,
+    law: ContactLaw,
     m: f64,
     n: SVector<f64, D>,
     g_vec: SVector<f64, D>,
@@ -70,7 +70,7 @@ fn tilted_plate_2d_sticks_below_and_slides_above_tan_theta() {
         // plate normal tilted by θ from vertical, gravity straight down
         let n = Vector2::new(-th.sin(), th.cos());
         let g = Vector2::new(0.0, -G);
-        let s = slide(FrictionLaw::Coulomb { mu }, m, n, g, 0.0, t_end, h);
+        let s = slide(ContactLaw::Coulomb { mu }, m, n, g, 0.0, t_end, h);
         let s_ref = closed_form(th, mu, m, 0.0, t_end);
         if th.tan() < mu {
             assert!(s < 1e-12, "θ = {deg}°: tan θ < μ must stick, slid {s} m");
@@ -81,7 +81,7 @@ fn tilted_plate_2d_sticks_below_and_slides_above_tan_theta() {
             );
         }
         // stick law never slides
-        assert!(slide(FrictionLaw::Stick, m, n, g, 0.0, t_end, h) < 1e-12);
+        assert!(slide(ContactLaw::Stick, m, n, g, 0.0, t_end, h) < 1e-12);
     }
 }
 
@@ -97,7 +97,7 @@ fn tilted_plate_3d_with_press_force() {
         let rot = nalgebra::Rotation3::from_axis_angle(&nalgebra::Unit::new_normalize(axis), th);
         let n = rot * Vector3::z();
         let g = Vector3::new(0.0, 0.0, -G);
-        let s = slide(FrictionLaw::Coulomb { mu }, m, n, g, press, t_end, h);
+        let s = slide(ContactLaw::Coulomb { mu }, m, n, g, press, t_end, h);
         let s_ref = closed_form(th, mu, m, press, t_end);
         // sticks iff m g sin θ ≤ μ (m g cos θ + P)
         let sticks = m * G * th.sin() <= mu * (m * G * th.cos() + press);
@@ -118,7 +118,7 @@ fn frictionless_plate_slides_at_g_sin_theta() {
     let th = 30f64.to_radians();
     let n = Vector2::new(-th.sin(), th.cos());
     let s = slide(
-        FrictionLaw::Coulomb { mu: 0.0 },
+        ContactLaw::Coulomb { mu: 0.0 },
         0.1,
         n,
         Vector2::new(0.0, -G),

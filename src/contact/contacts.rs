@@ -2,16 +2,63 @@
 
 use nalgebra::SVector;
 
+/// Whether a contact holds its node on the anchor point or lets it slide.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum StickSlip {
+    /// D rows: the node follows its anchor point q (thesis 4.2.1.2).
+    #[default]
+    Stick,
+    /// One normal row n·(x_node − x_anchor) = 0 plus the Coulomb force
+    /// μ f_n against the slip (Coulomb law only).
+    Slip,
+}
+
 /// One node in contact.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Contact<const D: usize> {
     pub node: usize,
     pub instrument: usize,
-    /// Touched point and outward normal in the instrument frame I.
+    /// Touched point (the anchor) and outward normal in the instrument
+    /// frame I. A slipping contact's anchor moves to where its node is at
+    /// the end of each step (projected onto the instrument surface).
     pub q: SVector<f64, D>,
     pub n: SVector<f64, D>,
     /// Time the contact started (s).
     pub onset: f64,
+    /// Stick or slip (always stick under [`super::law::ContactLaw::Stick`]).
+    pub mode: StickSlip,
+    /// Friction force on the object node while slipping (N, world frame,
+    /// tangential, |·| = μ f_n); zero while sticking.
+    pub friction: SVector<f64, D>,
+    /// Unit direction (world) of the node's last slip relative to the
+    /// instrument surface; zero before the first slip.
+    pub slip_dir: SVector<f64, D>,
+    /// Slip → stick switches of the contact in the current step (bounds
+    /// stick–slip chatter within a step).
+    pub(crate) restuck: u8,
+}
+
+impl<const D: usize> Contact<D> {
+    /// A new sticking contact at anchor q (normal n, instrument frame).
+    pub fn stick(
+        node: usize,
+        instrument: usize,
+        q: SVector<f64, D>,
+        n: SVector<f64, D>,
+        onset: f64,
+    ) -> Self {
+        Self {
+            node,
+            instrument,
+            q,
+            n,
+            onset,
+            mode: StickSlip::Stick,
+            friction: SVector::zeros(),
+            slip_dir: SVector::zeros(),
+            restuck: 0,
+        }
+    }
 }
 
 /// Onset or loss.

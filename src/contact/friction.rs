@@ -1,6 +1,7 @@
 //! Contact laws for a node touching a rigid instrument: the thesis's
 //! sticking contact (4.2.1.2, Eq. 4.4 in the limit ω → ∞) and Coulomb
-//! friction with a coefficient per instrument–object pair.
+//! friction with a coefficient per instrument–object pair (the law type is
+//! [`ContactLaw`], one per instrument).
 //!
 //! A contact carries the force `f` the instrument exerts on the object node
 //! (the Lagrange multipliers of its rows) and the outward unit normal `n` of
@@ -29,54 +30,7 @@
 
 use nalgebra::SVector;
 
-/// Friction law of one instrument–object pair.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum FrictionLaw {
-    /// The thesis's sticking contact: the node follows the touched point.
-    Stick,
-    /// Coulomb friction with coefficient `mu` (dimensionless, finite, ≥ 0).
-    Coulomb {
-        /// Friction coefficient μ (–), 0 ≤ μ < ∞.
-        mu: f64,
-    },
-}
-
-impl Default for FrictionLaw {
-    /// Sticking contact, as in the thesis.
-    fn default() -> Self {
-        FrictionLaw::Stick
-    }
-}
-
-/// A friction law that could not be built.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum FrictionError {
-    /// μ negative or NaN.
-    #[error("friction coefficient mu must be >= 0 (or \"stick\"), got {0}")]
-    BadCoefficient(f64),
-}
-
-impl FrictionLaw {
-    /// The law for a coefficient: `f64::INFINITY` means sticking contact.
-    pub fn from_mu(mu: f64) -> Result<Self, FrictionError> {
-        if mu.is_nan() || mu < 0.0 {
-            return Err(FrictionError::BadCoefficient(mu));
-        }
-        Ok(if mu.is_infinite() {
-            FrictionLaw::Stick
-        } else {
-            FrictionLaw::Coulomb { mu }
-        })
-    }
-
-    /// μ (∞ for sticking contact).
-    pub fn mu(&self) -> f64 {
-        match *self {
-            FrictionLaw::Stick => f64::INFINITY,
-            FrictionLaw::Coulomb { mu } => mu,
-        }
-    }
-}
+pub use super::law::{ContactLaw, ContactLawError};
 
 /// What one contact does in the next solve.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -109,7 +63,7 @@ pub fn split<const D: usize>(f: &SVector<f64, D>, n: &SVector<f64, D>) -> (f64, 
 /// contact sticks; outside it slips with the returned force of the module
 /// docs.
 pub fn classify<const D: usize>(
-    law: FrictionLaw,
+    law: ContactLaw,
     f: &SVector<f64, D>,
     n: &SVector<f64, D>,
     release_force: f64,
@@ -119,8 +73,8 @@ pub fn classify<const D: usize>(
         return ContactMode::Release;
     }
     match law {
-        FrictionLaw::Stick => ContactMode::Stick,
-        FrictionLaw::Coulomb { mu } => {
+        ContactLaw::Stick => ContactMode::Stick,
+        ContactLaw::Coulomb { mu } => {
             let limit = mu * f_n.max(0.0);
             let ft = f_t.norm();
             if ft <= limit * (1.0 + 1e-12) {
@@ -151,16 +105,13 @@ mod tests {
     fn stick_law_never_slips() {
         let n = Vector2::new(0.0, 1.0);
         let f = Vector2::new(1e6, 1.0);
-        assert_eq!(
-            classify(FrictionLaw::Stick, &f, &n, 0.0),
-            ContactMode::Stick
-        );
+        assert_eq!(classify(ContactLaw::Stick, &f, &n, 0.0), ContactMode::Stick);
     }
 
     #[test]
     fn cone_boundary_in_3d() {
         let n = Vector3::new(0.0, 0.0, 1.0);
-        let law = FrictionLaw::Coulomb { mu: 0.5 };
+        let law = ContactLaw::Coulomb { mu: 0.5 };
         // |f_t| = 0.5 = μ f_n: on the cone, sticks.
         let on = Vector3::new(0.3, 0.4, 1.0);
         assert_eq!(classify(law, &on, &n, 0.0), ContactMode::Stick);
@@ -180,22 +131,10 @@ mod tests {
     fn adhesion_releases_whatever_the_law() {
         let n = Vector2::new(1.0, 0.0);
         let f = Vector2::new(-0.2, 0.0);
-        for law in [FrictionLaw::Stick, FrictionLaw::Coulomb { mu: 0.3 }] {
+        for law in [ContactLaw::Stick, ContactLaw::Coulomb { mu: 0.3 }] {
             assert_eq!(classify(law, &f, &n, 0.1), ContactMode::Release);
             assert_ne!(classify(law, &f, &n, 0.3), ContactMode::Release);
         }
-    }
-
-    #[test]
-    fn mu_parsing() {
-        assert_eq!(FrictionLaw::from_mu(f64::INFINITY), Ok(FrictionLaw::Stick));
-        assert_eq!(
-            FrictionLaw::from_mu(0.4),
-            Ok(FrictionLaw::Coulomb { mu: 0.4 })
-        );
-        assert!(FrictionLaw::from_mu(-0.1).is_err());
-        assert!(FrictionLaw::from_mu(f64::NAN).is_err());
-        assert_eq!(FrictionLaw::default().mu(), f64::INFINITY);
     }
 
     #[test]

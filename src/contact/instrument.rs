@@ -322,6 +322,9 @@ pub struct Instrument {
     pub drives_kappa: bool,
     /// Narrow-area contact (4.2.2): remesh the object at onset so that the
     /// instrument's contact corners become nodes.
+    /// Its contact law (scene field `friction`); `None` = the world's
+    /// default. Set with [`Self::with_contact_law`].
+    pub contact_law: Option<crate::contact::law::ContactLaw>,
     pub remesh: bool,
     shape: ConvexPolygon,
     /// Radius of the local vertices about the reference point (m).
@@ -456,7 +459,14 @@ impl Instrument {
             remesh,
             shape,
             radius,
+            contact_law: None,
         })
+    }
+
+    /// The same instrument with its own contact law (e.g. Coulomb μ).
+    pub fn with_contact_law(mut self, law: crate::contact::law::ContactLaw) -> Self {
+        self.contact_law = Some(law);
+        self
     }
 
     pub fn pose(&self, t: f64) -> Pose {

@@ -270,6 +270,9 @@ pub struct Instrument3 {
     /// true for moving instruments.
     pub drives_kappa: bool,
     /// Largest |vertex| (m).
+    /// Its contact law (scene field `friction`); `None` = the world's
+    /// default. Set with [`Self::with_contact_law`].
+    pub contact_law: Option<crate::contact::law::ContactLaw>,
     pub radius: f64,
     shape: ConvexPolyhedron,
 }
@@ -421,7 +424,14 @@ impl Instrument3 {
             drives_kappa: drives_kappa.unwrap_or(!is_static),
             radius,
             shape,
+            contact_law: None,
         })
+    }
+
+    /// The same instrument with its own contact law (e.g. Coulomb μ).
+    pub fn with_contact_law(mut self, law: crate::contact::law::ContactLaw) -> Self {
+        self.contact_law = Some(law);
+        self
     }
 
     pub fn pose(&self, t: f64) -> Pose3 {

@@ -7,6 +7,7 @@
 
 use super::instrument::Instrument;
 use super::instrument3d::Instrument3;
+use super::law::ContactLaw;
 use super::motion::RigidPose;
 use nalgebra::{Matrix2, SVector, Vector2, Vector3};
 
@@ -20,6 +21,11 @@ pub trait ContactShape<const D: usize>: Clone + Send + Sync + std::fmt::Debug {
     /// Narrow-area contact: remesh the object when it first touches (2D).
     fn remesh(&self) -> bool {
         false
+    }
+    /// Its own contact law (a scene's `friction` field); `None` = the
+    /// world's default ([`crate::world::ContactSettings::law`]).
+    fn contact_law(&self) -> Option<ContactLaw> {
+        None
     }
     /// Pose X_WI(t) on the scripted path.
     fn scripted_pose(&self, t: f64) -> RigidPose<D>;
@@ -67,6 +73,9 @@ impl ContactShape<2> for Instrument {
     fn remesh(&self) -> bool {
         self.remesh
     }
+    fn contact_law(&self) -> Option<ContactLaw> {
+        self.contact_law
+    }
     fn scripted_pose(&self, t: f64) -> RigidPose<2> {
         let p = self.pose(t);
         let r: Matrix2<f64> = p.rotation();
@@ -111,6 +120,9 @@ impl ContactShape<2> for Instrument {
 impl ContactShape<3> for Instrument3 {
     fn name(&self) -> &str {
         &self.name
+    }
+    fn contact_law(&self) -> Option<ContactLaw> {
+        self.contact_law
     }
     fn drives_kappa(&self) -> bool {
         self.drives_kappa

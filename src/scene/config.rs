@@ -160,6 +160,11 @@ pub struct InstrumentConfig {
     /// Narrow-area contact: remesh at onset (4.2.2). Default false.
     #[serde(default)]
     pub remesh: bool,
+    /// Contact law between this instrument and the object: a Coulomb
+    /// friction coefficient μ (–, finite, ≥ 0; 0 = frictionless) or
+    /// `"stick"` (the thesis's sticking contact, μ = ∞). Default `"stick"`.
+    #[serde(default)]
+    pub friction: Option<crate::contact::law::ContactLaw>,
 }
 
 /// A scene file.
@@ -567,9 +572,23 @@ pub fn resolve_scene(
             file: file.to_string(),
             source,
         };
+        if let Some(law) = ic.friction {
+            law.validate().map_err(|e| {
+                fe(
+                    "instruments.friction",
+                    format!("instrument '{}': {e}", ic.name),
+                )
+            })?;
+        }
         let path = Path::from_spec(&ic.name, &ic.path).map_err(ierr)?;
-        instruments
-            .push(Instrument::new(&ic.name, spec, path, ic.drives_kappa, ic.remesh).map_err(ierr)?);
+        instruments.push({
+            let inst =
+                Instrument::new(&ic.name, spec, path, ic.drives_kappa, ic.remesh).map_err(ierr)?;
+            match ic.friction {
+                Some(law) => inst.with_contact_law(law),
+                None => inst,
+            }
+        });
     }
     if config.scene.fix_bottom && model.mesh.node_set("bottom").is_empty() {
         return Err(fe(

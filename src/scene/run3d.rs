@@ -133,6 +133,11 @@ pub struct Instrument3dConfig {
     /// Default: true if the instrument moves.
     #[serde(default)]
     pub drives_kappa: Option<bool>,
+    /// Contact law between this instrument and the object: a Coulomb
+    /// friction coefficient μ (–, finite, ≥ 0; 0 = frictionless) or
+    /// `"stick"` (the thesis's sticking contact, μ = ∞). Default `"stick"`.
+    #[serde(default)]
+    pub friction: Option<crate::contact::law::ContactLaw>,
 }
 
 /// `[scene]` of a 3D scene.
@@ -405,7 +410,15 @@ pub fn resolve_scene3d(
             points: ic.points.clone(),
             segments: ic.segments.unwrap_or(24),
         };
-        instruments.push(Instrument3::new(&ic.name, spec, path, ic.drives_kappa).map_err(ierr)?);
+        if let Some(law) = ic.friction {
+            law.validate()
+                .map_err(|e| fe(&format!("instruments[{i}].friction"), e.to_string()))?;
+        }
+        let mut inst = Instrument3::new(&ic.name, spec, path, ic.drives_kappa).map_err(ierr)?;
+        if let Some(law) = ic.friction {
+            inst = inst.with_contact_law(law);
+        }
+        instruments.push(inst);
     }
     Ok(Scene3dSetup {
         file: file.to_string(),

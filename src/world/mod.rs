@@ -36,7 +36,8 @@ mod superpose;
 pub use clock::{Clock, PlannedStep, Sampler};
 pub use dim::{Dim, DimOps};
 
-use crate::contact::contacts::{Contact, ContactEvent, ContactEventKind, RemeshEvent};
+use crate::contact::contacts::{Contact, ContactEvent, ContactEventKind, RemeshEvent, StickSlip};
+use crate::contact::friction::{classify, split, ContactMode};
 use crate::contact::kappa::{KappaControl, KappaRule, KappaState};
 use crate::contact::law::ContactLaw;
 use crate::contact::motion::{Motion, RigidPose};
@@ -48,6 +49,11 @@ use crate::material::Kappa;
 use nalgebra::{SVector, Vector3};
 use std::time::Instant;
 use superpose::Superposition;
+
+/// Relative tolerance of the friction fixed point: passes repeat until no
+/// slipping contact's friction force changes by more than this times the
+/// largest contact force of the pass.
+const FRICTION_RTOL: f64 = 1e-9;
 
 /// The instrument type of dimension D.
 pub type InstrumentOf<const D: usize> = <Dim<D> as DimOps<D>>::Instrument;
@@ -123,8 +129,14 @@ pub struct ContactSettings {
     pub max_iterations: usize,
     /// Who switches κ. Default the contacts, by Eq. 4.5.
     pub kappa: KappaControl,
-    /// The contact law. Default sticking.
+    /// The contact law of every instrument that has none of its own
+    /// ([`crate::contact::shape::ContactShape::contact_law`]); change one
+    /// with [`World::set_contact_law`]. Default sticking.
     pub law: ContactLaw,
+    /// Slip → stick: a slipping contact sticks again when its slip speed
+    /// relative to the instrument surface falls below this (m/s), > 0.
+    /// Default 1e-5.
+    pub stick_speed: f64,
     /// Narrow-area remeshing options (2D).
     pub remesh: RemeshOptions,
 }
@@ -136,6 +148,7 @@ impl Default for ContactSettings {
             max_iterations: 30,
             kappa: KappaControl::Contact(KappaRule::AllLost),
             law: ContactLaw::Stick,
+            stick_speed: 1e-5,
             remesh: RemeshOptions::default(),
         }
     }
@@ -162,6 +175,16 @@ pub struct Wrench<const D: usize> {
     pub moment: Vector3<f64>,
     /// Nodes in contact.
     pub contacts: usize,
+    /// Σ f·n over its contacts (N): the normal force sum, n the outward
+    /// instrument normal at each touched point (≥ 0 while it presses).
+    pub normal: f64,
+    /// Σ f_t (N, world): the tangential (friction) force sum.
+    pub tangential: SVector<f64, D>,
+    /// Σ |f_t| (N): equals μ · (normal sum of the slipping contacts) for the
+    /// slipping contacts.
+    pub tangential_magnitude: f64,
+    /// Contacts in slip (Coulomb law).
+    pub slipping: usize,
 }
 
 /// What one step produces.
@@ -188,6 +211,11 @@ pub struct StepOutput<const D: usize> {
     pub solves: usize,
     /// Newton iterations of this step (nonlinear strain measures).
     pub newton_iterations: usize,
+    /// Solve / release / onset / stick–slip passes of this step.
+    pub passes: usize,
+    /// False if the passes hit `max_iterations` before contacts, modes and
+    /// friction forces stopped changing (the last solve is kept).
+    pub settled: bool,
 }
 
 /// A simulated object with its constraints and instruments, stepped from
@@ -210,6 +238,8 @@ where
     fixed: Vec<bool>,
     instruments: Vec<InstrumentOf<D>>,
     motion: Vec<Motion<D>>,
+    /// Contact law per instrument.
+    laws: Vec<ContactLaw>,
     contacts: Vec<Contact<D>>,
     settings: ContactSettings,
     integrator: Integrator,
@@ -247,6 +277,10 @@ where
         let state = State::rest(model.n_dofs(), model.n_elements(), FeModel::<D>::NV);
         let f_ext = model.gravity_load();
         let ni = instruments.len();
+        let laws = instruments
+            .iter()
+            .map(|i| i.contact_law().unwrap_or(settings.law))
+            .collect();
         let mut w = Self {
             model,
             state,
@@ -260,6 +294,7 @@ where
             fixed: Vec::new(),
             instruments,
             motion: vec![Motion::Scripted; ni],
+            laws,
             contacts: Vec::new(),
             settings,
             integrator: Integrator::Implicit(ImplicitSolver::new()),
@@ -395,6 +430,36 @@ where
         }
     }
 
+    /// Sets the contact law of instrument `i` (from the next step on). A
+    /// slipping contact of it that becomes [`ContactLaw::Stick`] sticks
+    /// where its node is now.
+    pub fn set_contact_law(&mut self, i: usize, law: ContactLaw) -> Result<(), WorldError> {
+        if i >= self.laws.len() {
+            return Err(WorldError::Input(format!(
+                "instrument index {i} out of range ({} instruments)",
+                self.laws.len()
+            )));
+        }
+        law.validate()
+            .map_err(|e| WorldError::Input(format!("contact law of instrument {i}: {e}")))?;
+        self.laws[i] = law;
+        if law.is_stick() {
+            for c in self.contacts.iter_mut().filter(|c| c.instrument == i) {
+                if c.mode == StickSlip::Slip {
+                    c.mode = StickSlip::Stick;
+                    c.friction = SVector::zeros();
+                    self.cons_valid = false;
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// The contact law of instrument `i` (None if out of range).
+    pub fn contact_law(&self, i: usize) -> Option<ContactLaw> {
+        self.laws.get(i).copied()
+    }
+
     /// Returns instrument `i` to its scripted path.
     pub fn follow_script(&mut self, i: usize) {
         if let Some(m) = self.motion.get_mut(i) {
@@ -458,7 +523,7 @@ where
         }
     }
 
-    fn rebuild_cons(&mut self) {
+    fn rebuild_cons(&mut self, rows: &[(Vec<(usize, f64)>, f64)]) {
         let mut cons = self.base.clone();
         if !self.contacts.is_empty() {
             let groups: Vec<usize> = self
@@ -466,31 +531,78 @@ where
                 .iter()
                 .map(|i| cons.group(&format!("contact:{}", i.name())))
                 .collect();
+            let mut r = 0;
             for c in &self.contacts {
-                for k in 0..D {
-                    cons.prescribe(
-                        c.node * D + k,
+                let nr = match c.mode {
+                    StickSlip::Stick => D,
+                    StickSlip::Slip => 1,
+                };
+                for (terms, _) in &rows[r..r + nr] {
+                    cons.push(
+                        terms.clone(),
                         Trajectory::constant(0.0),
                         groups[c.instrument],
                     );
                 }
+                r += nr;
             }
         }
         self.cons = cons;
         self.cons_valid = true;
     }
 
-    /// Contact targets (dof, u at t1) of the current contacts.
-    fn targets(&self, t1: f64) -> Vec<(usize, f64)> {
-        let mut out = Vec::with_capacity(self.contacts.len() * D);
+    /// Contact rows of the current contacts at t1, `(terms, b)` with
+    /// Σ c_k u[d_k] = b: a sticking contact D rows u_node = p + R q − X
+    /// (4.2.1.2), a slipping one the normal row n·(u_node − (p + R q − X))
+    /// = 0; and the friction loads `(dof, f)` of the slipping contacts.
+    #[allow(clippy::type_complexity)]
+    fn contact_rows(&self, t1: f64) -> (Vec<(Vec<(usize, f64)>, f64)>, Vec<(usize, f64)>) {
+        let mut rows = Vec::with_capacity(self.contacts.len() * D);
+        let mut loads = Vec::new();
         for c in &self.contacts {
             let x = self.point_motion(c.instrument, &c.q, t1)[0];
             let xr = self.model.mesh.nodes[c.node];
-            for k in 0..D {
-                out.push((c.node * D + k, x[k] - xr[k]));
+            match c.mode {
+                StickSlip::Stick => {
+                    for k in 0..D {
+                        rows.push((vec![(c.node * D + k, 1.0)], x[k] - xr[k]));
+                    }
+                }
+                StickSlip::Slip => {
+                    let n = self.pose(c.instrument, t1).R_WI * c.n;
+                    let terms = (0..D).map(|k| (c.node * D + k, n[k])).collect();
+                    rows.push((terms, n.dot(&(x - xr))));
+                    for k in 0..D {
+                        if c.friction[k] != 0.0 {
+                            loads.push((c.node * D + k, c.friction[k]));
+                        }
+                    }
+                }
             }
         }
-        out
+        (rows, loads)
+    }
+
+    /// Force of each contact on the object (N, world) from the row
+    /// multipliers λ: sticking λ itself, slipping λ_n n + friction.
+    fn contact_forces(&self, lambda: &[f64], t1: f64) -> Vec<SVector<f64, D>> {
+        let mut r = 0;
+        self.contacts
+            .iter()
+            .map(|c| match c.mode {
+                StickSlip::Stick => {
+                    let f = SVector::<f64, D>::from_fn(|k, _| lambda[r + k]);
+                    r += D;
+                    f
+                }
+                StickSlip::Slip => {
+                    let n = self.pose(c.instrument, t1).R_WI * c.n;
+                    let f = n * lambda[r] + c.friction;
+                    r += 1;
+                    f
+                }
+            })
+            .collect()
     }
 
     /// One solve with the current contacts: (next, base multipliers, λ).
@@ -502,7 +614,7 @@ where
         newton: &mut usize,
     ) -> Result<(State, Vec<f64>, Vec<f64>), WorldError> {
         let t = self.state.t;
-        let targets = self.targets(t1);
+        let (rows, loads) = self.contact_rows(t1);
         if let Some(sp) = self.superpose.as_mut() {
             let Integrator::Implicit(solver) = &mut self.integrator else {
                 unreachable!("superposition needs the implicit integrator")
@@ -515,7 +627,7 @@ where
                 *x0 = Some((a, rep.multipliers));
             }
             let (xs, ms) = x0.as_ref().expect("set above");
-            if targets.is_empty() {
+            if rows.is_empty() && loads.is_empty() {
                 return Ok((xs.clone(), ms.clone(), Vec::new()));
             }
             return sp
@@ -526,21 +638,31 @@ where
                     &self.state,
                     xs,
                     ms,
-                    &targets,
+                    &rows,
+                    &loads,
                     h,
                 )
                 .map_err(|source| WorldError::Solve { t, source });
         }
         if !self.cons_valid {
-            self.rebuild_cons();
+            self.rebuild_cons(&rows);
         }
         let nb = self.base.len();
-        for (r, &(_, b)) in targets.iter().enumerate() {
-            self.cons.set_target(nb + r, Trajectory::constant(b));
+        for (r, (_, b)) in rows.iter().enumerate() {
+            self.cons.set_target(nb + r, Trajectory::constant(*b));
         }
+        let f_ext: std::borrow::Cow<[f64]> = if loads.is_empty() {
+            std::borrow::Cow::Borrowed(&self.f_ext)
+        } else {
+            let mut f = self.f_ext.clone();
+            for &(d, v) in &loads {
+                f[d] += v;
+            }
+            std::borrow::Cow::Owned(f)
+        };
         let (next, rep) = self
             .integrator
-            .step(&self.model, &self.cons, &self.state, h, &self.f_ext)
+            .step(&self.model, &self.cons, &self.state, h, &f_ext)
             .map_err(|source| WorldError::Solve { t, source })?;
         self.solves += 1;
         *newton += rep.newton_iterations;
@@ -598,26 +720,31 @@ where
         let mut newton = 0usize;
         let solves0 = self.solves;
         let mut x0: Option<(State, Vec<f64>)> = None;
-        let (mut next, base_mult, lambda) = loop {
+        let mut settled = true;
+        for c in self.contacts.iter_mut() {
+            c.restuck = 0;
+        }
+        let (mut next, base_mult, forces) = loop {
             iter += 1;
             let (next, base_mult, lambda) = self.solve(h, t1, &mut x0, &mut newton)?;
             if !next.u.iter().all(|x| x.is_finite()) {
                 return Err(WorldError::Diverged { t: t1 });
             }
-            if iter >= self.settings.max_iterations || ni == 0 {
-                break (next, base_mult, lambda);
+            let forces = self.contact_forces(&lambda, t1);
+            if ni == 0 {
+                break (next, base_mult, forces);
+            }
+            if iter >= self.settings.max_iterations {
+                settled = false;
+                break (next, base_mult, forces);
             }
             // losses
             let mut keep = Vec::with_capacity(self.contacts.len());
             let mut changed = false;
             for (ci, c) in self.contacts.iter().enumerate() {
-                let f = SVector::<f64, D>::from_fn(|k, _| lambda[D * ci + k]);
+                let f = forces[ci];
                 let n = pose1[c.instrument].R_WI * c.n;
-                if !self
-                    .settings
-                    .law
-                    .keeps(f.dot(&n), self.settings.release_force)
-                {
+                if !self.laws[c.instrument].keeps(f.dot(&n), self.settings.release_force) {
                     changed = true;
                     released_now.push(c.node);
                     out_events.push(ContactEvent {
@@ -633,6 +760,15 @@ where
             if changed {
                 self.contacts = keep;
                 self.cons_valid = false;
+                continue;
+            }
+            // stick ↔ slip and the lagged friction force (module docs)
+            let (modes_changed, friction_changed) =
+                self.update_friction(&next, &forces, &pose1, h, t1);
+            if modes_changed {
+                self.cons_valid = false;
+            }
+            if modes_changed || friction_changed {
                 continue;
             }
             // onsets
@@ -671,13 +807,7 @@ where
                         .entry_point(&q_prev, &q)
                         .unwrap_or_else(|| inst.project_local(&q));
                     in_contact[node] = true;
-                    new_contacts.push(Contact {
-                        node,
-                        instrument: ii,
-                        q: qb,
-                        n,
-                        onset: t1,
-                    });
+                    new_contacts.push(Contact::stick(node, ii, qb, n, t1));
                 }
                 if remesh_for.is_some() {
                     break;
@@ -712,13 +842,13 @@ where
                         if moved.iter().any(|c| c.node == nn) {
                             continue;
                         }
-                        moved.push(Contact {
-                            node: nn,
-                            instrument: ii,
-                            q: verts[k],
-                            n: <Dim<D> as DimOps<D>>::vertex_normal(&verts, k),
-                            onset: t1,
-                        });
+                        moved.push(Contact::stick(
+                            nn,
+                            ii,
+                            verts[k],
+                            <Dim<D> as DimOps<D>>::vertex_normal(&verts, k),
+                            t1,
+                        ));
                         out_events.push(ContactEvent {
                             t: t1,
                             node: nn,
@@ -768,7 +898,7 @@ where
                 self.cons_valid = false;
                 continue;
             }
-            break (next, base_mult, lambda);
+            break (next, base_mult, forces);
         };
         self.steps += 1;
         next.t = t_out;
@@ -780,15 +910,26 @@ where
                 force: SVector::<f64, D>::zeros(),
                 moment: Vector3::zeros(),
                 contacts: 0,
+                normal: 0.0,
+                tangential: SVector::<f64, D>::zeros(),
+                tangential_magnitude: 0.0,
+                slipping: 0,
             };
             ni
         ];
         let pose_t: Vec<RigidPose<D>> = (0..ni).map(|i| self.pose(i, t)).collect();
         for (ci, c) in self.contacts.iter().enumerate() {
-            let f = SVector::<f64, D>::from_fn(|k, _| lambda[D * ci + k]);
+            let f = forces[ci];
             let arm = pose_t[c.instrument].R_WI * c.q;
             let w = &mut wrenches[c.instrument];
             w.force += f;
+            let (f_n, f_t) = split(&f, &(pose_t[c.instrument].R_WI * c.n));
+            w.normal += f_n;
+            w.tangential += f_t;
+            w.tangential_magnitude += f_t.norm();
+            if c.mode == StickSlip::Slip {
+                w.slipping += 1;
+            }
             if D == 2 {
                 w.moment.z += arm[0] * f[1] - arm[1] * f[0];
             } else {
@@ -798,6 +939,19 @@ where
             w.contacts += 1;
         }
         let group_forces = self.base.group_forces(D, &base_mult);
+        // a slipping contact's anchor moves to where its node is now,
+        // projected onto the instrument surface (so a later stick holds it
+        // there)
+        for c in self.contacts.iter_mut() {
+            if c.mode == StickSlip::Slip {
+                let x = self.model.mesh.nodes[c.node]
+                    + SVector::<f64, D>::from_fn(|k, _| next.u[c.node * D + k]);
+                let (qb, nb) = self.instruments[c.instrument]
+                    .project_local(&pose_t[c.instrument].inverse_apply(&x));
+                c.q = qb;
+                c.n = nb;
+            }
+        }
         for ii in 0..ni {
             let count = wrenches[ii].contacts;
             if count == 0 && self.prev_counts[ii] > 0 {
@@ -868,7 +1022,86 @@ where
             interface_gap: gap,
             solves: self.solves - solves0,
             newton_iterations: newton,
+            passes: iter,
+            settled,
         })
+    }
+
+    /// Stick ↔ slip decisions and the lagged friction force after a solve
+    /// (module docs, "Friction"). Returns (a mode changed, a friction force
+    /// of a slipping contact changed by more than the tolerance).
+    fn update_friction(
+        &mut self,
+        next: &State,
+        forces: &[SVector<f64, D>],
+        pose1: &[RigidPose<D>],
+        h: f64,
+        t1: f64,
+    ) -> (bool, bool) {
+        let mut modes = false;
+        let mut friction = false;
+        let fscale = forces.iter().fold(0.0f64, |m, f| m.max(f.norm()));
+        let tol = FRICTION_RTOL * fscale;
+        let stick_speed = self.settings.stick_speed;
+        let release = self.settings.release_force;
+        for ci in 0..self.contacts.len() {
+            let c = &self.contacts[ci];
+            let law = self.laws[c.instrument];
+            let ContactLaw::Coulomb { mu } = law else {
+                continue;
+            };
+            let n = pose1[c.instrument].R_WI * c.n;
+            let f = forces[ci];
+            match c.mode {
+                StickSlip::Stick => {
+                    if let ContactMode::Slip { force } = classify(law, &f, &n, release) {
+                        let (_, f_t) = split(&f, &n);
+                        // first slip pass: the node slips against the
+                        // tangential force that held it
+                        let dir = -f_t / f_t.norm();
+                        let c = &mut self.contacts[ci];
+                        c.mode = StickSlip::Slip;
+                        c.friction = force;
+                        c.slip_dir = dir;
+                        modes = true;
+                    }
+                }
+                StickSlip::Slip => {
+                    // relative tangential motion over the step: the node
+                    // started the step at its anchor
+                    let x = self.model.mesh.nodes[c.node]
+                        + SVector::<f64, D>::from_fn(|k, _| next.u[c.node * D + k]);
+                    let xa = self.point_motion(c.instrument, &c.q, t1)[0];
+                    let s = x - xa;
+                    let s_t = s - n * s.dot(&n);
+                    let assumed = c.slip_dir;
+                    let reversed = s_t.dot(&assumed) < 0.0;
+                    let slow = s_t.norm() < stick_speed * h;
+                    let f_n = (f - c.friction).dot(&n);
+                    if (reversed || slow) && c.restuck == 0 {
+                        let c = &mut self.contacts[ci];
+                        c.mode = StickSlip::Stick;
+                        c.friction = SVector::zeros();
+                        c.restuck += 1;
+                        modes = true;
+                        continue;
+                    }
+                    let dir = if s_t.norm() > 1e-14 * (1.0 + s.norm()) {
+                        s_t / s_t.norm()
+                    } else {
+                        assumed
+                    };
+                    let new_f = -dir * (mu * f_n.max(0.0));
+                    let c = &mut self.contacts[ci];
+                    if (new_f - c.friction).norm() > tol {
+                        friction = true;
+                    }
+                    c.friction = new_f;
+                    c.slip_dir = dir;
+                }
+            }
+        }
+        (modes, friction)
     }
 
     fn prev_counts_resize(&mut self) {

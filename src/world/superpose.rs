@@ -1,4 +1,5 @@
-//! Contact rows by superposition on the base system (fixed bottom, layer
+//! Contact rows (sticking: prescribed dofs; slipping: one normal row with
+//! general terms, plus the friction force as a load) by superposition on the base system (fixed bottom, layer
 //! interfaces, kinematic groups), so that contact changes need no new
 //! factorization — the optimisation the linear (Cauchy, implicit) step
 //! allows, used behind [`super::World::step`].
@@ -34,8 +35,16 @@ impl Superposition {
         self.resp.clear();
     }
 
-    /// The step with the contact targets `(dof, b(t_{n+1}))` added to the
-    /// base step `(x0, m0)`.
+    /// The step with the contact rows `(terms, b(t_{n+1}))`, each
+    /// Σ_k c_k u[d_k] = b, and the extra nodal loads `(dof, f)` (N; the
+    /// friction of slipping contacts) added to the base step `(x0, m0)`.
+    /// Returns λ per row (the row's force on the object is λ Σ_k c_k e_{d_k}).
+    ///
+    /// Loads superpose directly, x⁰' = x⁰ + Σ f z_d; a row with multiplier
+    /// λ adds λ Σ_k c_k z_{d_k}; the Schur complement is
+    /// S_ij = Σ_{a ∈ row i} Σ_{b ∈ row j} c_a c_b z_{d_b}[d_a] (symmetric:
+    /// the step matrix is), S λ = b − A x⁰'. For rows of one unit term
+    /// (sticking contacts) this is the prescribed-dof system exactly.
     #[allow(clippy::too_many_arguments)]
     pub fn contact_step<const D: usize>(
         &mut self,
@@ -45,7 +54,8 @@ impl Superposition {
         state: &State,
         x0: &State,
         m0: &[f64],
-        targets: &[(usize, f64)],
+        rows: &[(Vec<(usize, f64)>, f64)],
+        loads: &[(usize, f64)],
         h: f64,
     ) -> Result<Superposed, LinalgError> {
         let key = (h.to_bits(), state.kappa, base.pattern_id());
@@ -54,7 +64,11 @@ impl Superposition {
             self.key = Some(key);
         }
         let n = model.n_dofs();
-        for &(d, _) in targets {
+        let dofs = rows
+            .iter()
+            .flat_map(|(t, _)| t.iter().map(|&(d, _)| d))
+            .chain(loads.iter().map(|&(d, _)| d));
+        for d in dofs {
             if let std::collections::hash_map::Entry::Vacant(slot) = self.resp.entry(d) {
                 let mut zero = State::rest(n, model.n_elements(), FeModel::<D>::NV);
                 zero.t = state.t;
@@ -65,32 +79,9 @@ impl Superposition {
                 slot.insert((z, rep.multipliers));
             }
         }
-        let m = targets.len();
         let mut next = x0.clone();
         let mut mult = m0.to_vec();
-        if m == 0 {
-            return Ok((next, mult, Vec::new()));
-        }
-        let mut sm = nalgebra::DMatrix::<f64>::zeros(m, m);
-        let mut rhs = nalgebra::DVector::<f64>::zeros(m);
-        for (j, &(dj, _)) in targets.iter().enumerate() {
-            let z = &self.resp[&dj].0;
-            for (i, &(di, _)) in targets.iter().enumerate() {
-                sm[(i, j)] = z.u[di];
-            }
-        }
-        for (i, &(di, b)) in targets.iter().enumerate() {
-            rhs[i] = b - x0.u[di];
-        }
-        let lam = match sm.clone().cholesky() {
-            Some(c) => c.solve(&rhs),
-            None => sm.lu().solve(&rhs).ok_or(LinalgError::Factorization(
-                "singular contact Schur complement (a node constrained twice?)".into(),
-            ))?,
-        };
-        for (j, &(dj, _)) in targets.iter().enumerate() {
-            let (z, zm) = &self.resp[&dj];
-            let l = lam[j];
+        let add = |next: &mut State, mult: &mut Vec<f64>, l: f64, z: &State, zm: &[f64]| {
             for k in 0..n {
                 next.u[k] += l * z.u[k];
                 next.v[k] += l * z.v[k];
@@ -100,6 +91,47 @@ impl Superposition {
             }
             for (a, b) in mult.iter_mut().zip(zm) {
                 *a += l * b;
+            }
+        };
+        for &(d, f) in loads {
+            let (z, zm) = &self.resp[&d];
+            add(&mut next, &mut mult, f, z, zm);
+        }
+        let m = rows.len();
+        if m == 0 {
+            return Ok((next, mult, Vec::new()));
+        }
+        let mut sm = nalgebra::DMatrix::<f64>::zeros(m, m);
+        let mut rhs = nalgebra::DVector::<f64>::zeros(m);
+        for (j, (tj, _)) in rows.iter().enumerate() {
+            for (i, (ti, _)) in rows.iter().enumerate() {
+                let mut s = 0.0;
+                for &(dj, cj) in tj {
+                    let z = &self.resp[&dj].0;
+                    for &(di, ci) in ti {
+                        s += ci * cj * z.u[di];
+                    }
+                }
+                sm[(i, j)] = s;
+            }
+        }
+        for (i, (ti, b)) in rows.iter().enumerate() {
+            let mut a = 0.0;
+            for &(di, ci) in ti {
+                a += ci * next.u[di];
+            }
+            rhs[i] = b - a;
+        }
+        let lam = match sm.clone().cholesky() {
+            Some(c) => c.solve(&rhs),
+            None => sm.lu().solve(&rhs).ok_or(LinalgError::Factorization(
+                "singular contact Schur complement (a node constrained twice?)".into(),
+            ))?,
+        };
+        for (j, (tj, _)) in rows.iter().enumerate() {
+            for &(dj, cj) in tj {
+                let (z, zm) = &self.resp[&dj];
+                add(&mut next, &mut mult, lam[j] * cj, z, zm);
             }
         }
         Ok((next, mult, lam.iter().copied().collect()))
