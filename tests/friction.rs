@@ -129,3 +129,459 @@ fn frictionless_plate_slides_at_g_sin_theta() {
     let s_ref = 0.5 * G * th.sin() * 0.04;
     assert!((s - s_ref).abs() <= 2e-3 * s_ref, "{s} vs {s_ref}");
 }
+
+// ---------------------------------------------------------------------------
+// Friction inside the contact engine (World): FE blocks on plates.
+// ---------------------------------------------------------------------------
+
+use rheograsp::contact::contacts::StickSlip;
+use rheograsp::contact::instrument::{Instrument, Path, ShapeKind, ShapeSpec, Waypoint};
+use rheograsp::contact::instrument3d::{Instrument3, Path3, ShapeKind3, ShapeSpec3, Waypoint3};
+use rheograsp::contact::kappa::KappaControl;
+use rheograsp::fem::{FeModel, ModelOptions};
+use rheograsp::material::FiveElement;
+use rheograsp::mesh::box3d::box_tets;
+use rheograsp::mesh::structured::{rectangle, DiagonalPattern};
+use rheograsp::world::{ContactSettings, Dim, DimOps, InstrumentOf, StepInputs, StepOutput, World};
+
+/// A stiff, very slowly relaxing block material: Maxwell branches with
+/// τ = c/E = 100 s (no creep over the 0.5 s runs), no parallel dashpot.
+fn block_material() -> FiveElement {
+    FiveElement::single(0.3, 5e4, 5e4, 5e6, 5e6, 0.0)
+}
+
+const RHO: f64 = 1000.0;
+
+fn options() -> ModelOptions {
+    ModelOptions {
+        gravity: G,
+        ..ModelOptions::default()
+    }
+}
+
+/// 2D block W × H (origin bottom-left) of nx × ny cells.
+fn block_2d(w: f64, hgt: f64, nx: usize, ny: usize) -> FeModel<2> {
+    let mesh = rectangle(w, hgt, nx, ny, DiagonalPattern::Right).unwrap();
+    FeModel::new(mesh, vec![block_material()], vec![RHO], options()).unwrap()
+}
+
+/// 3D block W × T × H (origin at a bottom corner).
+fn block_3d(w: f64, t: f64, hgt: f64, n: [usize; 3]) -> FeModel<3> {
+    let mesh = box_tets(w, t, hgt, n[0], n[1], n[2]).unwrap();
+    FeModel::new(mesh, vec![block_material()], vec![RHO], options()).unwrap()
+}
+
+fn box_2d(name: &str, w: f64, hgt: f64, waypoints: Vec<(f64, f64, f64)>) -> Instrument {
+    let spec = ShapeSpec {
+        shape: ShapeKind::Box,
+        width: Some(w),
+        height: Some(hgt),
+        radius: None,
+        length: None,
+        points: None,
+        segments: 48,
+    };
+    let wp = waypoints
+        .into_iter()
+        .map(|(t, x, y)| Waypoint {
+            t,
+            x,
+            y,
+            angle: 0.0,
+        })
+        .collect();
+    Instrument::new(name, spec, Path::new(name, wp).unwrap(), None, false).unwrap()
+}
+
+fn box_3d(name: &str, size: [f64; 3], p: [f64; 3]) -> Instrument3 {
+    let spec = ShapeSpec3 {
+        shape: ShapeKind3::Box,
+        size: Some(size),
+        radius: None,
+        points: None,
+        segments: 24,
+    };
+    let wp = vec![Waypoint3 {
+        t: 0.0,
+        p,
+        r: [0.0; 3],
+    }];
+    Instrument3::new(name, spec, Path3::new(name, wp).unwrap(), None).unwrap()
+}
+
+fn settings() -> ContactSettings {
+    ContactSettings {
+        kappa: KappaControl::Manual,
+        ..ContactSettings::default()
+    }
+}
+
+/// Lumped nodal masses (kg), from the model's gravity load f = M g.
+fn node_masses<const D: usize>(model: &FeModel<D>) -> Vec<f64> {
+    let f = model.gravity_load();
+    (0..model.mesh.n_nodes())
+        .map(|n| -f[n * D + D - 1] / G)
+        .collect()
+}
+
+/// Gravity tilted by θ about the plate normal: g (sin θ, 0.., −cos θ), as a
+/// nodal load M g (lumped).
+fn tilted_gravity<const D: usize>(model: &FeModel<D>, theta: f64) -> Vec<f64> {
+    let m = node_masses(model);
+    let mut f = vec![0.0; model.n_dofs()];
+    for (n, mn) in m.iter().enumerate() {
+        f[n * D] = mn * G * theta.sin();
+        f[n * D + D - 1] = -mn * G * theta.cos();
+    }
+    f
+}
+
+/// Centre-of-mass velocity component k (m/s).
+fn cm_velocity<const D: usize>(world: &World<D>, masses: &[f64], k: usize) -> f64
+where
+    Dim<D>: DimOps<D>,
+{
+    let v = &world.state().v;
+    let mt: f64 = masses.iter().sum();
+    masses
+        .iter()
+        .enumerate()
+        .map(|(n, m)| m * v[n * D + k])
+        .sum::<f64>()
+        / mt
+}
+
+fn cm_displacement<const D: usize>(world: &World<D>, masses: &[f64], k: usize) -> f64
+where
+    Dim<D>: DimOps<D>,
+{
+    let u = &world.state().u;
+    let mt: f64 = masses.iter().sum();
+    masses
+        .iter()
+        .enumerate()
+        .map(|(n, m)| m * u[n * D + k])
+        .sum::<f64>()
+        / mt
+}
+
+/// What a tilted-plate run measured.
+#[derive(Debug)]
+struct Tilt {
+    /// Mean CM acceleration along the plate over the measuring window (m/s²).
+    accel: f64,
+    /// CM displacement along the plate at the end (m).
+    slide: f64,
+    /// Slipping contacts / contacts at the end.
+    slipping: usize,
+    contacts: usize,
+    /// Largest |Σ|f_t| − μ Σ f_n| / (μ Σ f_n) over the window's steps in
+    /// which every contact slips.
+    cone_error: f64,
+    /// Steps of the window in which every contact slipped.
+    all_slip_steps: usize,
+    /// Normal force sum / (m g cos θ) at the end.
+    normal_ratio: f64,
+    /// Energy terms over the window (J): gravity work, Δ kinetic, Δ stored,
+    /// friction dissipation.
+    energy: [f64; 4],
+}
+
+/// A free block resting on a plate (instrument 0) with gravity tilted by θ,
+/// contact law `law`; stepped with h for `t_end`; the window for the
+/// acceleration, the cone and the energy starts at `t_a`.
+fn tilted_run<const D: usize>(
+    model: FeModel<D>,
+    plate: InstrumentOf<D>,
+    law: ContactLaw,
+    theta: f64,
+    h: f64,
+    t_a: f64,
+    t_end: f64,
+) -> Tilt
+where
+    Dim<D>: DimOps<D>,
+{
+    let masses = node_masses(&model);
+    let mt: f64 = masses.iter().sum();
+    let f_g = tilted_gravity(&model, theta);
+    let mut world = World::new(model, false, Vec::new(), vec![plate], settings());
+    world.set_contact_law(0, law).unwrap();
+    world.set_external_load(f_g.clone()).unwrap();
+    let n_steps = (t_end / h).round() as usize;
+    let k_a = (t_a / h).round() as usize;
+    let mut v_a = 0.0;
+    let mut cone_error: f64 = 0.0;
+    let mut all_slip_steps = 0;
+    let mut last: Option<StepOutput<D>> = None;
+    // energy bookkeeping over the window
+    let kinetic = |w: &World<D>| -> f64 {
+        let v = &w.state().v;
+        masses
+            .iter()
+            .enumerate()
+            .map(|(n, m)| 0.5 * m * (0..D).map(|k| v[n * D + k].powi(2)).sum::<f64>())
+            .sum()
+    };
+    let stored = |w: &World<D>| -> f64 {
+        // τ = 100 s ≫ the run: the Maxwell springs carry E1 + E2 D̂ ε
+        let m = block_material();
+        w.model().elastic_energy(&w.state().u, m.E1 + m.E2)
+    };
+    let (mut w_g, mut d_fric) = (0.0, 0.0);
+    let (mut ke_a, mut st_a) = (0.0, 0.0);
+    for k in 0..n_steps {
+        if k == k_a {
+            v_a = cm_velocity(&world, &masses, 0);
+            ke_a = kinetic(&world);
+            st_a = stored(&world);
+        }
+        let u0 = world.state().u.clone();
+        let out = world.step(h, &StepInputs::default()).unwrap();
+        assert!(out.settled, "step {k}: passes did not settle");
+        if k >= k_a {
+            let u1 = &world.state().u;
+            w_g += f_g
+                .iter()
+                .zip(u1)
+                .zip(&u0)
+                .map(|((f, a), b)| f * (a - b))
+                .sum::<f64>();
+            // friction dissipation: −f_fric · Δx of each slipping node (the
+            // plate is at rest)
+            for c in world.contacts() {
+                if c.mode == StickSlip::Slip {
+                    let dx =
+                        SVector::<f64, D>::from_fn(|i, _| u1[c.node * D + i] - u0[c.node * D + i]);
+                    d_fric -= c.friction.dot(&dx);
+                }
+            }
+            let wr = &out.wrenches[0];
+            if wr.slipping == wr.contacts && wr.contacts > 0 {
+                if let ContactLaw::Coulomb { mu } = law {
+                    let e = (wr.tangential_magnitude - mu * wr.normal).abs() / (mu * wr.normal);
+                    cone_error = cone_error.max(e);
+                }
+                all_slip_steps += 1;
+            }
+        }
+        last = Some(out);
+    }
+    let t_win = (n_steps - k_a) as f64 * h;
+    let v_b = cm_velocity(&world, &masses, 0);
+    let out = last.unwrap();
+    let wr = &out.wrenches[0];
+    Tilt {
+        accel: (v_b - v_a) / t_win,
+        slide: cm_displacement(&world, &masses, 0),
+        slipping: wr.slipping,
+        contacts: wr.contacts,
+        cone_error,
+        all_slip_steps,
+        normal_ratio: wr.normal / (mt * G * theta.cos()),
+        energy: [w_g, kinetic(&world) - ke_a, stored(&world) - st_a, d_fric],
+    }
+}
+
+fn floor_2d(w: f64) -> Instrument {
+    // top face at y = 0, long enough for the slide
+    box_2d("plate", 2.0, 0.02, vec![(0.0, w / 2.0, -0.01)])
+}
+
+fn floor_3d() -> Instrument3 {
+    box_3d("plate", [2.0, 2.0, 0.02], [0.0, 0.0, -0.01])
+}
+
+/// A free 2D FE block on a plate with gravity tilted by θ (the plate's
+/// frame): it sticks when tan θ < μ and slides when tan θ > μ; while it
+/// slides its mean acceleration along the plate is g (sin θ − μ cos θ)
+/// within 3 % (closed form of a block on an incline), and every step in
+/// which all contacts slip has Σ|f_t| = μ Σ f_n to 1e-6 (the lagged friction
+/// fixed point). Broken on purpose once: with the friction load's sign
+/// flipped in `update_friction` (`new_f = dir * …`) the block accelerates
+/// at g (sin θ + μ cos θ) and the acceleration check fails; with μ dropped
+/// from the friction (μ → 0 in the load) it slides at g sin θ and fails too.
+#[test]
+fn world_block_on_tilted_plate_2d_sticks_below_slides_above_tan_theta() {
+    let (w, hgt) = (0.02, 0.01);
+    let mu = 0.5;
+    let h = 1e-3;
+    // tan θ = 0.4 < μ: sticks
+    let th_stick = 0.4f64.atan();
+    let s = tilted_run(
+        block_2d(w, hgt, 8, 4),
+        floor_2d(w),
+        ContactLaw::Coulomb { mu },
+        th_stick,
+        h,
+        0.05,
+        0.3,
+    );
+    println!("2D stick: {s:?}");
+    let free = 0.5 * G * th_stick.sin() * 0.3f64.powi(2);
+    assert!(
+        s.slide.abs() < 1e-3 * free,
+        "sticking block slid {} m (free fall along the plate {free} m)",
+        s.slide
+    );
+    assert!(s.contacts > 0 && s.slipping == 0, "{s:?}");
+    assert!((s.normal_ratio - 1.0).abs() < 0.01, "{s:?}");
+    // tan θ = 0.7 > μ: slides at g (sin θ − μ cos θ)
+    let th = 0.7f64.atan();
+    let r = tilted_run(
+        block_2d(w, hgt, 8, 4),
+        floor_2d(w),
+        ContactLaw::Coulomb { mu },
+        th,
+        h,
+        0.05,
+        0.3,
+    );
+    println!("2D slide: {r:?}");
+    let a = G * (th.sin() - mu * th.cos());
+    assert!(
+        (r.accel - a).abs() < 0.03 * a,
+        "a = {} m/s², closed form {a}",
+        r.accel
+    );
+    assert!(r.contacts > 0 && r.slipping == r.contacts, "{r:?}");
+    assert!(r.all_slip_steps > 200, "{r:?}");
+    assert!(r.cone_error < 1e-6, "Σ|f_t| vs μ Σ f_n: {}", r.cone_error);
+    assert!((r.normal_ratio - 1.0).abs() < 0.01, "{r:?}");
+}
+
+/// The same in 3D: a free tetrahedral block on a plate, gravity tilted by θ
+/// along x. Broken on purpose as the 2D test (flipped friction load, μ
+/// dropped from the load): the acceleration check fails.
+#[test]
+fn world_block_on_tilted_plate_3d_sticks_below_slides_above_tan_theta() {
+    let mu = 0.4;
+    let h = 1e-3;
+    let th_stick = 0.3f64.atan();
+    let s = tilted_run(
+        block_3d(0.02, 0.02, 0.01, [4, 4, 2]),
+        floor_3d(),
+        ContactLaw::Coulomb { mu },
+        th_stick,
+        h,
+        0.05,
+        0.25,
+    );
+    println!("3D stick: {s:?}");
+    let free = 0.5 * G * th_stick.sin() * 0.25f64.powi(2);
+    assert!(
+        s.slide.abs() < 1e-3 * free,
+        "sticking block slid {} m",
+        s.slide
+    );
+    assert!(s.contacts > 0 && s.slipping == 0, "{s:?}");
+    assert!((s.normal_ratio - 1.0).abs() < 0.01, "{s:?}");
+    let th = 0.6f64.atan();
+    let r = tilted_run(
+        block_3d(0.02, 0.02, 0.01, [4, 4, 2]),
+        floor_3d(),
+        ContactLaw::Coulomb { mu },
+        th,
+        h,
+        0.05,
+        0.25,
+    );
+    println!("3D slide: {r:?}");
+    let a = G * (th.sin() - mu * th.cos());
+    assert!(
+        (r.accel - a).abs() < 0.03 * a,
+        "a = {} m/s², closed form {a}",
+        r.accel
+    );
+    assert!(r.contacts > 0 && r.slipping == r.contacts, "{r:?}");
+    assert!(r.cone_error < 1e-6, "Σ|f_t| vs μ Σ f_n: {}", r.cone_error);
+    assert!((r.normal_ratio - 1.0).abs() < 0.01, "{r:?}");
+}
+
+/// Energy of the sliding block (2D, tan θ = 0.7, μ = 0.5) over 0.05–0.3 s:
+/// the work of gravity equals Δ kinetic + Δ stored (Maxwell springs,
+/// E1 + E2 with τ = 100 s, so their dashpots dissipate nothing measurable;
+/// c3 = 0) + the friction dissipation Σ −f_fric·Δx_node (= μ f_n |slip|),
+/// within 1 %. Each term is computed here from the states and the contacts'
+/// friction forces. Broken on purpose: counting the friction dissipation
+/// with the normal force sum instead of μ times it (μ dropped) gives a 140 %
+/// imbalance; flipping the load's sign in the engine makes the block gain
+/// energy and the balance fails by > 100 %.
+#[test]
+fn world_sliding_block_energy_balance() {
+    let (w, hgt) = (0.02, 0.01);
+    let th = 0.7f64.atan();
+    let r = tilted_run(
+        block_2d(w, hgt, 8, 4),
+        floor_2d(w),
+        ContactLaw::Coulomb { mu: 0.5 },
+        th,
+        1e-3,
+        0.05,
+        0.3,
+    );
+    let [w_g, d_ke, d_st, d_fr] = r.energy;
+    let imbalance = w_g - d_ke - d_st - d_fr;
+    println!(
+        "W_g {w_g:.5e} J, ΔKE {d_ke:.5e} J, Δstored {d_st:.3e} J, friction {d_fr:.5e} J, imbalance {:.2e}",
+        imbalance / w_g
+    );
+    assert!(d_fr > 0.3 * w_g, "friction must dissipate: {d_fr} of {w_g}");
+    assert!(
+        imbalance.abs() < 0.01 * w_g,
+        "imbalance {imbalance} of {w_g} J"
+    );
+}
+
+/// A free block with (vertical) gravity resting on a sticking floor
+/// instrument comes to rest with the floor's force equal to its weight (the
+/// grasp trials rest objects on a table this way). Broken on purpose: with
+/// the floor's contact rows dropped (law never keeps) the block falls
+/// through and the force check fails.
+#[test]
+fn world_free_block_rests_on_stick_floor() {
+    let (w, hgt) = (0.02, 0.01);
+    for law in [ContactLaw::Stick, ContactLaw::Coulomb { mu: 0.3 }] {
+        let model = block_2d(w, hgt, 8, 4);
+        let m: f64 = node_masses(&model).iter().sum();
+        let masses = node_masses(&model);
+        let mut world = World::new(model, false, Vec::new(), vec![floor_2d(w)], settings());
+        world.set_contact_law(0, law).unwrap();
+        let mut out = None;
+        for _ in 0..200 {
+            out = Some(world.step(1e-3, &StepInputs::default()).unwrap());
+        }
+        let out = out.unwrap();
+        let f = out.wrenches[0].force;
+        let v = cm_velocity(&world, &masses, 1);
+        println!(
+            "{law:?}: support {:.6e} N, weight {:.6e} N, v_cm {v:.2e} m/s",
+            f[1],
+            m * G
+        );
+        assert!(
+            (f[1] - m * G).abs() < 1e-6 * m * G,
+            "{law:?}: support {} vs weight {}",
+            f[1],
+            m * G
+        );
+        assert!(f[0].abs() < 1e-9 * m * G);
+        assert!(v.abs() < 1e-6, "{law:?}: still moving at {v} m/s");
+        assert_eq!(out.wrenches[0].slipping, 0);
+    }
+    // 3D
+    let model = block_3d(0.02, 0.02, 0.01, [3, 3, 2]);
+    let m: f64 = node_masses(&model).iter().sum();
+    let mut world = World::new(model, false, Vec::new(), vec![floor_3d()], settings());
+    let mut out = None;
+    for _ in 0..200 {
+        out = Some(world.step(1e-3, &StepInputs::default()).unwrap());
+    }
+    let f = out.unwrap().wrenches[0].force;
+    assert!(
+        (f[2] - m * G).abs() < 1e-6 * m * G,
+        "3D support {} vs weight {}",
+        f[2],
+        m * G
+    );
+}

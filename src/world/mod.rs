@@ -583,10 +583,33 @@ where
         (rows, loads)
     }
 
+    /// Per contact row, the force terms of a slipping contact on the
+    /// superposition path: w = n + μ t̂ (t̂ = −slip direction), so that its
+    /// multiplier λ = f_n carries the friction μ f_n t̂ implicitly; None for
+    /// sticking rows (and on the KKT path, where the friction is a lagged
+    /// load).
+    fn row_forces(&self, t1: f64) -> Vec<Option<Vec<(usize, f64)>>> {
+        let mut out = Vec::with_capacity(self.contacts.len() * D);
+        for c in &self.contacts {
+            match c.mode {
+                StickSlip::Stick => out.extend((0..D).map(|_| None)),
+                StickSlip::Slip => {
+                    let n = self.pose(c.instrument, t1).R_WI * c.n;
+                    let w = n - c.slip_dir * self.laws[c.instrument].mu();
+                    out.push(Some((0..D).map(|k| (c.node * D + k, w[k])).collect()));
+                }
+            }
+        }
+        out
+    }
+
     /// Force of each contact on the object (N, world) from the row
-    /// multipliers λ: sticking λ itself, slipping λ_n n + friction.
+    /// multipliers λ: sticking λ itself; slipping λ_n n + friction, the
+    /// friction μ λ_n t̂ on the superposition path (implicit), the lagged
+    /// load on the KKT path.
     fn contact_forces(&self, lambda: &[f64], t1: f64) -> Vec<SVector<f64, D>> {
         let mut r = 0;
+        let implicit = self.superpose.is_some();
         self.contacts
             .iter()
             .map(|c| match c.mode {
@@ -597,7 +620,11 @@ where
                 }
                 StickSlip::Slip => {
                     let n = self.pose(c.instrument, t1).R_WI * c.n;
-                    let f = n * lambda[r] + c.friction;
+                    let f = if implicit {
+                        (n - c.slip_dir * self.laws[c.instrument].mu()) * lambda[r]
+                    } else {
+                        n * lambda[r] + c.friction
+                    };
                     r += 1;
                     f
                 }
@@ -615,7 +642,9 @@ where
     ) -> Result<(State, Vec<f64>, Vec<f64>), WorldError> {
         let t = self.state.t;
         let (rows, loads) = self.contact_rows(t1);
-        if let Some(sp) = self.superpose.as_mut() {
+        if self.superpose.is_some() {
+            let row_forces = self.row_forces(t1);
+            let sp = self.superpose.as_mut().expect("checked");
             let Integrator::Implicit(solver) = &mut self.integrator else {
                 unreachable!("superposition needs the implicit integrator")
             };
@@ -627,7 +656,7 @@ where
                 *x0 = Some((a, rep.multipliers));
             }
             let (xs, ms) = x0.as_ref().expect("set above");
-            if rows.is_empty() && loads.is_empty() {
+            if rows.is_empty() {
                 return Ok((xs.clone(), ms.clone(), Vec::new()));
             }
             return sp
@@ -639,7 +668,8 @@ where
                     xs,
                     ms,
                     &rows,
-                    &loads,
+                    &row_forces,
+                    &[],
                     h,
                 )
                 .map_err(|source| WorldError::Solve { t, source });
@@ -803,11 +833,38 @@ where
                     let xp = self.model.mesh.nodes[node]
                         + SVector::<f64, D>::from_fn(|k, _| self.state.u[node * D + k]);
                     let q_prev = pose0[ii].inverse_apply(&xp);
-                    let (qb, n) = inst
-                        .entry_point(&q_prev, &q)
-                        .unwrap_or_else(|| inst.project_local(&q));
+                    // sticking law: where the relative motion entered
+                    // (4.2.1.1); Coulomb law: the nearest surface point, so
+                    // that a node arriving with tangential speed is not
+                    // pulled back along the surface to its entry point
+                    let (qb, n) = if self.laws[ii].is_stick() {
+                        inst.entry_point(&q_prev, &q)
+                            .unwrap_or_else(|| inst.project_local(&q))
+                    } else {
+                        inst.project_local(&q)
+                    };
                     in_contact[node] = true;
-                    new_contacts.push(Contact::stick(node, ii, qb, n, t1));
+                    let mut contact = Contact::stick(node, ii, qb, n, t1);
+                    if !self.laws[ii].is_stick() {
+                        // a node arriving with a tangential speed relative to
+                        // the surface starts sliding (friction against that
+                        // speed); else it sticks
+                        let va = self.point_motion(ii, &qb, t1)[1];
+                        let nw = pose.R_WI * n;
+                        let v_rel = (x - xp) / h - va;
+                        let v_t = v_rel - nw * v_rel.dot(&nw);
+                        if v_t.norm() >= self.settings.stick_speed {
+                            // anchored where the node was at the step start
+                            // (projected), so that its slip over the step is
+                            // measured from there as for any slipping contact
+                            let (q0, n0) = inst.project_local(&q_prev);
+                            contact.q = q0;
+                            contact.n = n0;
+                            contact.mode = StickSlip::Slip;
+                            contact.slip_dir = v_t / v_t.norm();
+                        }
+                    }
+                    new_contacts.push(contact);
                 }
                 if remesh_for.is_some() {
                     break;
@@ -942,14 +999,28 @@ where
         // a slipping contact's anchor moves to where its node is now,
         // projected onto the instrument surface (so a later stick holds it
         // there)
-        for c in self.contacts.iter_mut() {
-            if c.mode == StickSlip::Slip {
+        let stick_slip = self.settings.stick_speed * h;
+        for ci in 0..self.contacts.len() {
+            if self.contacts[ci].mode == StickSlip::Slip {
+                let c = &self.contacts[ci];
                 let x = self.model.mesh.nodes[c.node]
                     + SVector::<f64, D>::from_fn(|k, _| next.u[c.node * D + k]);
+                // the step's slip sets the direction of the next step's
+                // friction
+                let n = pose_t[c.instrument].R_WI * c.n;
+                let s = x - self.point_motion(c.instrument, &c.q, t)[0];
+                let s_t = s - n * s.dot(&n);
+                let dir = if s_t.norm() >= stick_slip {
+                    s_t / s_t.norm()
+                } else {
+                    c.slip_dir
+                };
                 let (qb, nb) = self.instruments[c.instrument]
                     .project_local(&pose_t[c.instrument].inverse_apply(&x));
+                let c = &mut self.contacts[ci];
                 c.q = qb;
                 c.n = nb;
+                c.slip_dir = dir;
             }
         }
         for ii in 0..ni {
@@ -1044,6 +1115,7 @@ where
         let tol = FRICTION_RTOL * fscale;
         let stick_speed = self.settings.stick_speed;
         let release = self.settings.release_force;
+        let implicit = self.superpose.is_some();
         for ci in 0..self.contacts.len() {
             let c = &self.contacts[ci];
             let law = self.laws[c.instrument];
@@ -1075,9 +1147,9 @@ where
                     let s = x - xa;
                     let s_t = s - n * s.dot(&n);
                     let assumed = c.slip_dir;
-                    let reversed = s_t.dot(&assumed) < 0.0;
                     let slow = s_t.norm() < stick_speed * h;
-                    let f_n = (f - c.friction).dot(&n);
+                    let reversed = !slow && s_t.dot(&assumed) < 0.0;
+                    let f_n = f.dot(&n);
                     if (reversed || slow) && c.restuck == 0 {
                         let c = &mut self.contacts[ci];
                         c.mode = StickSlip::Stick;
@@ -1086,18 +1158,16 @@ where
                         modes = true;
                         continue;
                     }
-                    let dir = if s_t.norm() > 1e-14 * (1.0 + s.norm()) {
-                        s_t / s_t.norm()
-                    } else {
-                        assumed
-                    };
-                    let new_f = -dir * (mu * f_n.max(0.0));
+                    // the direction is held within the step (updated from
+                    // the step's slip at its end); the magnitude μ f_n is
+                    // implicit on the superposition path, a lagged fixed
+                    // point on the KKT path
+                    let new_f = -assumed * (mu * f_n.max(0.0));
                     let c = &mut self.contacts[ci];
-                    if (new_f - c.friction).norm() > tol {
+                    if !implicit && (new_f - c.friction).norm() > tol {
                         friction = true;
                     }
                     c.friction = new_f;
-                    c.slip_dir = dir;
                 }
             }
         }

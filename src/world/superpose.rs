@@ -45,6 +45,11 @@ impl Superposition {
     /// S_ij = Σ_{a ∈ row i} Σ_{b ∈ row j} c_a c_b z_{d_b}[d_a] (symmetric:
     /// the step matrix is), S λ = b − A x⁰'. For rows of one unit term
     /// (sticking contacts) this is the prescribed-dof system exactly.
+    ///
+    /// A row may apply a force along other terms than its constraint's
+    /// (`row_forces[j]`, w_j instead of c_j): S_ij = Σ_a Σ_b c_a w_b
+    /// z_{d_b}[d_a], no longer symmetric (LU). A slipping contact uses this
+    /// for its friction, w = n + μ t̂, so μ f_n is implicit in the step.
     #[allow(clippy::too_many_arguments)]
     pub fn contact_step<const D: usize>(
         &mut self,
@@ -55,6 +60,7 @@ impl Superposition {
         x0: &State,
         m0: &[f64],
         rows: &[(Vec<(usize, f64)>, f64)],
+        row_forces: &[Option<Vec<(usize, f64)>>],
         loads: &[(usize, f64)],
         h: f64,
     ) -> Result<Superposed, LinalgError> {
@@ -67,7 +73,23 @@ impl Superposition {
         let dofs = rows
             .iter()
             .flat_map(|(t, _)| t.iter().map(|&(d, _)| d))
+            .chain(
+                row_forces
+                    .iter()
+                    .flatten()
+                    .flat_map(|t| t.iter().map(|&(d, _)| d)),
+            )
             .chain(loads.iter().map(|&(d, _)| d));
+        // the force a row's multiplier applies: its own terms (a Lagrange
+        // multiplier) or, for a slipping contact, n + μ t̂ (normal force
+        // plus its Coulomb friction, implicit in f_n)
+        let force_terms = |j: usize| -> &[(usize, f64)] {
+            match row_forces.get(j) {
+                Some(Some(w)) => w,
+                _ => &rows[j].0,
+            }
+        };
+        let symmetric = row_forces.iter().all(|w| w.is_none());
         for d in dofs {
             if let std::collections::hash_map::Entry::Vacant(slot) = self.resp.entry(d) {
                 let mut zero = State::rest(n, model.n_elements(), FeModel::<D>::NV);
@@ -103,7 +125,8 @@ impl Superposition {
         }
         let mut sm = nalgebra::DMatrix::<f64>::zeros(m, m);
         let mut rhs = nalgebra::DVector::<f64>::zeros(m);
-        for (j, (tj, _)) in rows.iter().enumerate() {
+        for j in 0..m {
+            let tj = force_terms(j);
             for (i, (ti, _)) in rows.iter().enumerate() {
                 let mut s = 0.0;
                 for &(dj, cj) in tj {
@@ -122,14 +145,19 @@ impl Superposition {
             }
             rhs[i] = b - a;
         }
-        let lam = match sm.clone().cholesky() {
+        let chol = if symmetric {
+            sm.clone().cholesky()
+        } else {
+            None
+        };
+        let lam = match chol {
             Some(c) => c.solve(&rhs),
             None => sm.lu().solve(&rhs).ok_or(LinalgError::Factorization(
                 "singular contact Schur complement (a node constrained twice?)".into(),
             ))?,
         };
-        for (j, (tj, _)) in rows.iter().enumerate() {
-            for &(dj, cj) in tj {
+        for j in 0..m {
+            for &(dj, cj) in force_terms(j) {
                 let (z, zm) = &self.resp[&dj];
                 add(&mut next, &mut mult, lam[j] * cj, z, zm);
             }
