@@ -397,10 +397,10 @@ fn floor_3d() -> Instrument3 {
 /// slides its mean acceleration along the plate is g (sin θ − μ cos θ)
 /// within 3 % (closed form of a block on an incline), and every step in
 /// which all contacts slip has Σ|f_t| = μ Σ f_n to 1e-6 (the lagged friction
-/// fixed point). Broken on purpose once: with the friction load's sign
-/// flipped in `update_friction` (`new_f = dir * …`) the block accelerates
-/// at g (sin θ + μ cos θ) and the acceleration check fails; with μ dropped
-/// from the friction (μ → 0 in the load) it slides at g sin θ and fails too.
+/// fixed point). Broken on purpose once: with the friction direction
+/// flipped in the engine (force terms n + μ ŝ instead of n − μ ŝ, and the
+/// lagged load's sign) the "sticking" block slides 0.37 m in 0.3 s (more
+/// than free sliding, 0.16 m) and the stick check fails.
 #[test]
 fn world_block_on_tilted_plate_2d_sticks_below_slides_above_tan_theta() {
     let (w, hgt) = (0.02, 0.01);
@@ -451,8 +451,8 @@ fn world_block_on_tilted_plate_2d_sticks_below_slides_above_tan_theta() {
 }
 
 /// The same in 3D: a free tetrahedral block on a plate, gravity tilted by θ
-/// along x. Broken on purpose as the 2D test (flipped friction load, μ
-/// dropped from the load): the acceleration check fails.
+/// along x. Broken on purpose as the 2D test (friction direction flipped in
+/// the engine): the sticking block slides 0.21 m and the test fails.
 #[test]
 fn world_block_on_tilted_plate_3d_sticks_below_slides_above_tan_theta() {
     let mu = 0.4;
@@ -503,10 +503,9 @@ fn world_block_on_tilted_plate_3d_sticks_below_slides_above_tan_theta() {
 /// E1 + E2 with τ = 100 s, so their dashpots dissipate nothing measurable;
 /// c3 = 0) + the friction dissipation Σ −f_fric·Δx_node (= μ f_n |slip|),
 /// within 1 %. Each term is computed here from the states and the contacts'
-/// friction forces. Broken on purpose: counting the friction dissipation
-/// with the normal force sum instead of μ times it (μ dropped) gives a 140 %
-/// imbalance; flipping the load's sign in the engine makes the block gain
-/// energy and the balance fails by > 100 %.
+/// friction forces. Broken on purpose: with the friction direction flipped
+/// in the engine the friction does positive work (−3.4 mJ "dissipated" of
+/// 4.8 mJ gravity work) and the test fails.
 #[test]
 fn world_sliding_block_energy_balance() {
     let (w, hgt) = (0.02, 0.01);
@@ -536,8 +535,8 @@ fn world_sliding_block_energy_balance() {
 /// A free block with (vertical) gravity resting on a sticking floor
 /// instrument comes to rest with the floor's force equal to its weight (the
 /// grasp trials rest objects on a table this way). Broken on purpose: with
-/// the floor's contact rows dropped (law never keeps) the block falls
-/// through and the force check fails.
+/// the friction direction flipped in the engine the Coulomb floor pushes
+/// the block sideways and the tangential-force check fails.
 #[test]
 fn world_free_block_rests_on_stick_floor() {
     let (w, hgt) = (0.02, 0.01);
@@ -583,5 +582,151 @@ fn world_free_block_rests_on_stick_floor() {
         "3D support {} vs weight {}",
         f[2],
         m * G
+    );
+}
+
+/// The tilted-plate slide on the KKT path (corotational strain: no
+/// superposition, the friction magnitude is a lagged fixed point over the
+/// passes): same closed form, g (sin θ − μ cos θ) within 3 %, and Σ|f_t| =
+/// μ Σ f_n to 1e-6 once the passes settle. Broken on purpose: with the
+/// lagged load's sign flipped the block accelerates at 9.6 m/s² and the
+/// test fails.
+#[test]
+fn world_tilted_plate_kkt_path_matches_closed_form() {
+    let (w, hgt) = (0.02, 0.01);
+    let mu = 0.5;
+    let th = 0.7f64.atan();
+    let mesh = rectangle(w, hgt, 8, 4, DiagonalPattern::Right).unwrap();
+    let opts = ModelOptions {
+        strain: rheograsp::fem::StrainMeasure::Corotational,
+        ..options()
+    };
+    let model = FeModel::new(mesh, vec![block_material()], vec![RHO], opts).unwrap();
+    let r = tilted_run(
+        model,
+        floor_2d(w),
+        ContactLaw::Coulomb { mu },
+        th,
+        1e-3,
+        0.05,
+        0.2,
+    );
+    println!("KKT slide: {r:?}");
+    let a = G * (th.sin() - mu * th.cos());
+    assert!(
+        (r.accel - a).abs() < 0.03 * a,
+        "a = {} m/s², closed form {a}",
+        r.accel
+    );
+    assert!(r.contacts > 0 && r.slipping == r.contacts, "{r:?}");
+    assert!(r.cone_error < 1e-6, "Σ|f_t| vs μ Σ f_n: {}", r.cone_error);
+}
+
+/// What a squeeze-and-pull run measured.
+#[derive(Debug)]
+struct Pull {
+    /// Mean normal force of each plate over the lift (N).
+    squeeze: f64,
+    /// Weight m g (N).
+    weight: f64,
+    /// Block CM rise at the end / plate rise.
+    rise_ratio: f64,
+}
+
+/// A free 2D block (W = H = 20 mm, 4 g) rests on a sticking floor; two
+/// plates with friction μ squeeze it from the sides to a depth `depth`
+/// each (0.02–0.1 s), hold, then lift by 5 mm along a smooth-step
+/// (0.15–0.25 s, peak acceleration 3 m/s²) and hold to 0.3 s.
+fn squeeze_and_pull(mu: f64, depth: f64) -> Pull {
+    let (w, hgt) = (0.02, 0.02);
+    let model = block_2d(w, hgt, 8, 8);
+    let masses = node_masses(&model);
+    let weight = masses.iter().sum::<f64>() * G;
+    let lift = 0.005;
+    let (t_l0, t_l1) = (0.15, 0.25);
+    let plate = |name: &str, x_touch: f64, side: f64| {
+        // plate 10 mm thick, 40 mm tall, its inner face at x_touch
+        let xc = |inner: f64| inner - side * 0.005;
+        let mut wp = vec![
+            (0.0, xc(x_touch), 0.021),
+            (0.02, xc(x_touch), 0.021),
+            (0.1, xc(x_touch + side * depth), 0.021),
+        ];
+        let n = 100;
+        for k in 0..=n {
+            let s = k as f64 / n as f64;
+            let smooth = s * s * (3.0 - 2.0 * s);
+            wp.push((
+                t_l0 + s * (t_l1 - t_l0),
+                xc(x_touch + side * depth),
+                0.021 + lift * smooth,
+            ));
+        }
+        box_2d(name, 0.01, 0.04, wp).with_contact_law(ContactLaw::Coulomb { mu })
+    };
+    let instruments = vec![
+        floor_2d(w),
+        plate("left", 0.0, 1.0),
+        plate("right", w, -1.0),
+    ];
+    let mut world = World::new(model, false, Vec::new(), instruments, settings());
+    let h = 1e-3;
+    let mut squeeze = 0.0;
+    let mut n_lift = 0;
+    for k in 0..300 {
+        let out = world.step(h, &StepInputs::default()).unwrap();
+        assert!(out.settled, "step {k} did not settle");
+        let t = world.time();
+        if t > t_l0 && t <= t_l1 {
+            squeeze += 0.5 * (out.wrenches[1].normal + out.wrenches[2].normal);
+            n_lift += 1;
+        }
+    }
+    Pull {
+        squeeze: squeeze / n_lift as f64,
+        weight,
+        rise_ratio: cm_displacement(&world, &masses, 1) / lift,
+    }
+}
+
+/// Squeeze and pull: a free block squeezed between two plates with normal
+/// force N each and lifted moves with the plates when the Coulomb estimate
+/// 2 μ N exceeds the weight (plus the lift's m a, ≤ 8 % here), and stays on
+/// the floor when it is below; both cases at the same squeeze, far from the
+/// limit (2μN/mg ≈ 2 and ≈ 0.5). The plates' friction is set per
+/// instrument (`with_contact_law`), the floor sticks. Broken on purpose:
+/// with the friction direction flipped in the engine the squeeze collapses
+/// (2μN/mg = 0.21) and the held case fails.
+#[test]
+fn world_squeeze_and_pull_holds_above_coulomb_limit_and_slips_below() {
+    let depth = 3e-5;
+    let probe = squeeze_and_pull(0.6, depth);
+    println!(
+        "μ = 0.6: {probe:?}, 2μN/mg = {:.3}",
+        2.0 * 0.6 * probe.squeeze / probe.weight
+    );
+    let mu_hold = 0.6;
+    let ratio_hold = 2.0 * mu_hold * probe.squeeze / probe.weight;
+    assert!(
+        ratio_hold > 1.3,
+        "squeeze too weak for the held case: 2μN/mg = {ratio_hold}"
+    );
+    assert!(
+        probe.rise_ratio > 0.95,
+        "held case: block rose {} of the plates",
+        probe.rise_ratio
+    );
+    let mu_slip = 0.15;
+    let slip = squeeze_and_pull(mu_slip, depth);
+    let ratio_slip = 2.0 * mu_slip * slip.squeeze / slip.weight;
+    println!("μ = {mu_slip:.3}: {slip:?}, 2μN/mg = {ratio_slip:.3}");
+    assert!(
+        ratio_slip < 0.8,
+        "slip case not below the limit: {ratio_slip}"
+    );
+    assert!(
+        slip.rise_ratio < 0.05,
+        "slip case: block rose {} of the plates",
+        slip.rise_ratio
     );
 }
