@@ -730,3 +730,78 @@ fn world_squeeze_and_pull_holds_above_coulomb_limit_and_slips_below() {
         slip.rise_ratio
     );
 }
+
+/// The scene field `friction` (2D and 3D): a number is Coulomb μ on that
+/// instrument only, `"stick"` or no field is the sticking contact, the world
+/// built from the scene carries it; bad values are errors that name the
+/// field. Broken on purpose: with the field not passed on to the instrument
+/// (`with_contact_law` skipped in the resolver) the μ check fails.
+#[test]
+fn scene_friction_field_sets_the_law_per_instrument() {
+    use rheograsp::scene::run3d::{resolve_scene3d, Scene3dConfig};
+    use rheograsp::scene::{resolve_scene, SceneConfig};
+    let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let text2 =
+        std::fs::read_to_string(root.join("config/scenes/fig4-7-circle-two-instruments.toml"))
+            .unwrap();
+    let with = |text: &str, name: &str, value: &str| {
+        let key = format!("name = \"{name}\"");
+        assert!(text.contains(&key));
+        text.replacen(&key, &format!("{key}\nfriction = {value}"), 1)
+    };
+    let parse2 = |t: &str| -> Result<rheograsp::scene::SceneSetup, String> {
+        let cfg: SceneConfig = toml::from_str(t).map_err(|e| e.to_string())?;
+        resolve_scene(cfg, "f.toml", &root.join("config/scenes")).map_err(|e| e.to_string())
+    };
+    let s = parse2(&with(&text2, "top", "0.4")).unwrap();
+    assert_eq!(
+        s.instruments[1].contact_law,
+        Some(ContactLaw::Coulomb { mu: 0.4 })
+    );
+    assert_eq!(s.instruments[0].contact_law, None);
+    let world = World::new(
+        s.model,
+        false,
+        Vec::new(),
+        s.instruments,
+        ContactSettings::default(),
+    );
+    assert_eq!(world.contact_law(1), Some(ContactLaw::Coulomb { mu: 0.4 }));
+    assert_eq!(world.contact_law(0), Some(ContactLaw::Stick));
+    assert_eq!(world.contact_law(2), None);
+    let s = parse2(&with(&text2, "top", "\"stick\"")).unwrap();
+    assert_eq!(s.instruments[1].contact_law, Some(ContactLaw::Stick));
+    for bad in ["-0.2", "\"slip\"", "nan", "inf"] {
+        let e = parse2(&with(&text2, "top", bad)).err().unwrap();
+        assert!(e.contains("friction"), "{bad}: {e}");
+    }
+    // 3D
+    let text3 =
+        std::fs::read_to_string(root.join("config/scenes3d/box-push-sweets1-slab.toml")).unwrap();
+    let parse3 = |t: &str| -> Result<rheograsp::scene::run3d::Scene3dSetup, String> {
+        let cfg: Scene3dConfig = toml::from_str(t).map_err(|e| e.to_string())?;
+        resolve_scene3d(cfg, "f.toml", &root.join("config/scenes3d")).map_err(|e| e.to_string())
+    };
+    let s = parse3(&with(&text3, "pusher", "0")).unwrap();
+    assert_eq!(
+        s.instruments[0].contact_law,
+        Some(ContactLaw::Coulomb { mu: 0.0 })
+    );
+    let e = parse3(&with(&text3, "pusher", "-1")).err().unwrap();
+    assert!(e.contains("friction"), "{e}");
+    // the world API validates too
+    let mut world = World::new(
+        block_2d(0.02, 0.01, 2, 1),
+        false,
+        Vec::new(),
+        vec![floor_2d(0.02)],
+        settings(),
+    );
+    assert!(world
+        .set_contact_law(0, ContactLaw::Coulomb { mu: -1.0 })
+        .is_err());
+    assert!(world
+        .set_contact_law(0, ContactLaw::Coulomb { mu: f64::NAN })
+        .is_err());
+    assert!(world.set_contact_law(1, ContactLaw::Stick).is_err());
+}

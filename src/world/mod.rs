@@ -18,16 +18,66 @@
 //!    an instrument (signed areas, Eq. 4.3, in 2D; signed volumes in 3D;
 //!    AABB broad phase) starts contact at the point where its motion relative
 //!    to the instrument entered it (else the nearest boundary point), and D
-//!    rows make it follow that point ([`ContactLaw::Stick`]); re-solve. A
+//!    rows make it follow that point ([`ContactLaw::Stick`]; Coulomb
+//!    instruments: see "Friction" below); re-solve. A
 //!    `remesh` instrument touching for the first time first has its vertices
 //!    inside the object inserted as nodes (4.2.2, 2D only);
-//! 5. repeat 3–4 until nothing changes (at most `max_iterations`);
+//! 5. stick ↔ slip switches and the friction force of Coulomb contacts
+//!    ("Friction" below); repeat 3–5 until nothing changes (at most
+//!    `max_iterations` passes);
 //! 6. κ switch by the rule (Eq. 4.5), forces and wrenches.
 //!
 //! Contact rows are solved by superposition of cached unit responses on the
 //! base system when the step is linear (Cauchy strain, implicit
 //! integrator), else they are put into the KKT system; both give the same
 //! solution. A Newton iteration that does not converge is an error.
+//!
+//! # Friction
+//!
+//! Each instrument has a [`ContactLaw`] ([`World::set_contact_law`]; a
+//! scene's `friction` field; default [`ContactSettings::law`]). Under
+//! [`ContactLaw::Stick`] everything above holds unchanged (thesis
+//! 4.2.1.2). Under [`ContactLaw::Coulomb`] a contact is in one of two modes
+//! ([`StickSlip`]):
+//!
+//! * **stick**: the D rows u_node = p + R q − X of 4.2.1.2. After a solve,
+//!   with f the contact force on the object and n the outward instrument
+//!   normal at the anchor, f_n = f·n, f_t = f − f_n n: if |f_t| > μ f_n the
+//!   contact turns to slip, its slip direction ŝ = −f_t/|f_t| (the node
+//!   slips against the force that held it; [`classify`]).
+//! * **slip**: one row n·(u_node − (p + R q − X)) = 0 (a general
+//!   constraint row) and the friction force μ f_n t̂ on the node, t̂ = −ŝ.
+//!   On the superposition path the friction is implicit in f_n: the row's
+//!   multiplier λ = f_n applies the force λ (n + μ t̂) (a non-symmetric
+//!   Schur complement, LU), so |f_t| = μ f_n holds exactly in every solve.
+//!   On the KKT path (nonlinear strain) the force is a load lagged by one
+//!   pass, μ f_n⁽ᵏ⁻¹⁾ t̂, and the passes repeat until it changes by less
+//!   than 1e-9 of the largest contact force: a fixed point that converges
+//!   while f_n depends weakly on the friction load (measured: a few passes
+//!   on a sliding block); if it does not settle within `max_iterations` the
+//!   last solve is kept and [`StepOutput::settled`] is false.
+//!   The direction ŝ is held within a step (explicit in the direction,
+//!   implicit in the magnitude): it is the node's slip relative to the
+//!   instrument surface over the previous step (or the stick force's at the
+//!   transition). After the step the anchor q moves to where the node is,
+//!   projected onto the instrument surface, so a later stick holds it
+//!   there, and ŝ is updated from the step's slip.
+//! * **slip → stick**: when the step's relative tangential slip reverses
+//!   (against ŝ) or its speed falls below [`ContactSettings::stick_speed`],
+//!   the contact sticks again at its anchor (once per step per contact; if
+//!   the stick force is then outside the cone it slips again and stays so
+//!   for the step, which bounds stick–slip chatter within a step).
+//! * **onset**: a node that enters a Coulomb instrument with a tangential
+//!   speed ≥ `stick_speed` relative to its surface starts in slip (anchored
+//!   at its projected start position, ŝ along that speed); slower nodes
+//!   start in stick at the nearest surface point. (Sticking the entry point
+//!   of a sliding node, as 4.2.1.1 does for the stick law, pulls it back
+//!   along the surface and feeds energy into rocking modes.)
+//! * **loss** as for sticking contacts: F·n < −release_force (4.2.1.3).
+//!
+//! Limits: rate-independent Coulomb friction (one μ, static = kinetic), the
+//! slip direction lags one step (an O(h) error where the slip direction
+//! turns), and a node touching two instruments is held by the first.
 
 pub mod clock;
 pub mod dim;
