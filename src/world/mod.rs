@@ -692,9 +692,12 @@ where
     ) -> Result<(State, Vec<f64>, Vec<f64>), WorldError> {
         let t = self.state.t;
         let (rows, loads) = self.contact_rows(t1);
-        if self.superpose.is_some() {
-            let row_forces = self.row_forces(t1);
-            let sp = self.superpose.as_mut().expect("checked");
+        let row_forces = if self.superpose.is_some() {
+            self.row_forces(t1)
+        } else {
+            Vec::new()
+        };
+        if let Some(sp) = self.superpose.as_mut() {
             let Integrator::Implicit(solver) = &mut self.integrator else {
                 unreachable!("superposition needs the implicit integrator")
             };
