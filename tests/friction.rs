@@ -805,3 +805,16 @@ fn scene_friction_field_sets_the_law_per_instrument() {
         .is_err());
     assert!(world.set_contact_law(1, ContactLaw::Stick).is_err());
 }
+
+/// The defaults are what the docs say: sticking law for every instrument,
+/// stick speed 1e-5 m/s, and a new contact sticks.
+#[test]
+fn contact_settings_defaults_match_the_docs() {
+    let s = ContactSettings::default();
+    assert_eq!(s.law, ContactLaw::Stick);
+    assert_eq!(s.stick_speed, 1e-5);
+    assert_eq!(s.release_force, 0.0);
+    assert_eq!(ContactLaw::default(), ContactLaw::Stick);
+    assert_eq!(StickSlip::default(), StickSlip::Stick);
+    assert_eq!(floor_2d(0.02).contact_law, None);
+}
