@@ -727,10 +727,19 @@ where
                 )
                 .map_err(|source| WorldError::Solve { t, source });
         }
-        if !self.cons_valid {
+        let nb = self.base.len();
+        // a slipping contact's normal row changes its coefficients when the
+        // instrument turns or the anchor moves on a curved surface
+        let stale = self.cons_valid
+            && self.contacts.iter().any(|c| c.mode == StickSlip::Slip)
+            && (self.cons.len() != nb + rows.len()
+                || rows
+                    .iter()
+                    .zip(&self.cons.rows[nb..])
+                    .any(|((terms, _), row)| *terms != row.terms));
+        if !self.cons_valid || stale {
             self.rebuild_cons(&rows);
         }
-        let nb = self.base.len();
         for (r, (_, b)) in rows.iter().enumerate() {
             self.cons.set_target(nb + r, Trajectory::constant(*b));
         }
