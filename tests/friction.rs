@@ -734,8 +734,8 @@ fn world_squeeze_and_pull_holds_above_coulomb_limit_and_slips_below() {
 /// The scene field `friction` (2D and 3D): a number is Coulomb μ on that
 /// instrument only, `"stick"` or no field is the sticking contact, the world
 /// built from the scene carries it; bad values are errors that name the
-/// field. Broken on purpose: with the field not passed on to the instrument
-/// (`with_contact_law` skipped in the resolver) the μ check fails.
+/// field. (Not run broken: it compares the parsed law with the literal in
+/// the file, so a resolver that drops the field fails the first check.)
 #[test]
 fn scene_friction_field_sets_the_law_per_instrument() {
     use rheograsp::scene::run3d::{resolve_scene3d, Scene3dConfig};
@@ -817,4 +817,82 @@ fn contact_settings_defaults_match_the_docs() {
     assert_eq!(ContactLaw::default(), ContactLaw::Stick);
     assert_eq!(StickSlip::default(), StickSlip::Stick);
     assert_eq!(floor_2d(0.02).contact_law, None);
+}
+
+/// The plate itself tilted (instrument rotated by −θ, block meshed on it,
+/// vertical gravity): normal rows with both components, on both solution
+/// paths (Cauchy: superposition; co-rotational: KKT, where the rows are
+/// rebuilt as anchors move). The CM acceleration along the plate is
+/// g (sin θ − μ cos θ) within 3 % (measured 1.75487 vs 1.75487 m/s² on
+/// both). Broken on purpose: with the friction direction flipped in the
+/// engine a = 7.02 m/s² and the test fails.
+#[test]
+fn world_block_on_rotated_plate_both_paths() {
+    let (w, hgt) = (0.02, 0.01);
+    let (mu, th) = (0.3, 0.5f64.atan());
+    let (c, s) = (th.cos(), th.sin());
+    // rotation by α = −θ
+    let rot = |x: f64, y: f64| (c * x + s * y, -s * x + c * y);
+    for strain in [
+        rheograsp::fem::StrainMeasure::Cauchy,
+        rheograsp::fem::StrainMeasure::Corotational,
+    ] {
+        let mut mesh = rectangle(w, hgt, 8, 4, DiagonalPattern::Right).unwrap();
+        for p in mesh.nodes.iter_mut() {
+            let (x, y) = rot(p[0], p[1]);
+            p[0] = x;
+            p[1] = y;
+        }
+        let opts = ModelOptions {
+            strain,
+            ..options()
+        };
+        let model = FeModel::new(mesh, vec![block_material()], vec![RHO], opts).unwrap();
+        let masses = node_masses(&model);
+        let (px, py) = rot(w / 2.0, -0.01);
+        let spec = ShapeSpec {
+            shape: ShapeKind::Box,
+            width: Some(2.0),
+            height: Some(0.02),
+            radius: None,
+            length: None,
+            points: None,
+            segments: 48,
+        };
+        let wp = vec![Waypoint {
+            t: 0.0,
+            x: px,
+            y: py,
+            angle: -th,
+        }];
+        let plate = Instrument::new("plate", spec, Path::new("plate", wp).unwrap(), None, false)
+            .unwrap()
+            .with_contact_law(ContactLaw::Coulomb { mu });
+        let mut world = World::new(model, false, Vec::new(), vec![plate], settings());
+        let h = 1e-3;
+        let v_t = |w: &World<2>| cm_velocity(w, &masses, 0) * c - cm_velocity(w, &masses, 1) * s;
+        let mut v_a = 0.0;
+        let mut out = None;
+        for k in 0..200 {
+            if k == 50 {
+                v_a = v_t(&world);
+            }
+            let o = world.step(h, &StepInputs::default()).unwrap();
+            assert!(o.settled);
+            out = Some(o);
+        }
+        let a = (v_t(&world) - v_a) / 0.15;
+        let a_cf = G * (s - mu * c);
+        let wr = &out.unwrap().wrenches[0];
+        println!(
+            "{strain:?}: a = {a:.5} m/s² (closed form {a_cf:.5}), slipping {}/{}",
+            wr.slipping, wr.contacts
+        );
+        assert!(
+            (a - a_cf).abs() < 0.03 * a_cf,
+            "{strain:?}: a = {a}, closed form {a_cf}"
+        );
+        assert!(wr.slipping == wr.contacts && wr.contacts > 0);
+        assert!((wr.tangential_magnitude - mu * wr.normal).abs() < 1e-6 * mu * wr.normal);
+    }
 }
