@@ -18,16 +18,66 @@
 //!    an instrument (signed areas, Eq. 4.3, in 2D; signed volumes in 3D;
 //!    AABB broad phase) starts contact at the point where its motion relative
 //!    to the instrument entered it (else the nearest boundary point), and D
-//!    rows make it follow that point ([`ContactLaw::Stick`]); re-solve. A
+//!    rows make it follow that point ([`ContactLaw::Stick`]; Coulomb
+//!    instruments: see "Friction" below); re-solve. A
 //!    `remesh` instrument touching for the first time first has its vertices
 //!    inside the object inserted as nodes (4.2.2, 2D only);
-//! 5. repeat 3–4 until nothing changes (at most `max_iterations`);
+//! 5. stick ↔ slip switches and the friction force of Coulomb contacts
+//!    ("Friction" below); repeat 3–5 until nothing changes (at most
+//!    `max_iterations` passes);
 //! 6. κ switch by the rule (Eq. 4.5), forces and wrenches.
 //!
 //! Contact rows are solved by superposition of cached unit responses on the
 //! base system when the step is linear (Cauchy strain, implicit
 //! integrator), else they are put into the KKT system; both give the same
 //! solution. A Newton iteration that does not converge is an error.
+//!
+//! # Friction
+//!
+//! Each instrument has a [`ContactLaw`] ([`World::set_contact_law`]; a
+//! scene's `friction` field; default [`ContactSettings::law`]). Under
+//! [`ContactLaw::Stick`] everything above holds unchanged (thesis
+//! 4.2.1.2). Under [`ContactLaw::Coulomb`] a contact is in one of two modes
+//! ([`StickSlip`]):
+//!
+//! * **stick**: the D rows u_node = p + R q − X of 4.2.1.2. After a solve,
+//!   with f the contact force on the object and n the outward instrument
+//!   normal at the anchor, f_n = f·n, f_t = f − f_n n: if |f_t| > μ f_n the
+//!   contact turns to slip, its slip direction ŝ = −f_t/|f_t| (the node
+//!   slips against the force that held it; [`classify`]).
+//! * **slip**: one row n·(u_node − (p + R q − X)) = 0 (a general
+//!   constraint row) and the friction force μ f_n t̂ on the node, t̂ = −ŝ.
+//!   On the superposition path the friction is implicit in f_n: the row's
+//!   multiplier λ = f_n applies the force λ (n + μ t̂) (a non-symmetric
+//!   Schur complement, LU), so |f_t| = μ f_n holds exactly in every solve.
+//!   On the KKT path (nonlinear strain) the force is a load lagged by one
+//!   pass, μ f_n⁽ᵏ⁻¹⁾ t̂, and the passes repeat until it changes by less
+//!   than 1e-9 of the largest contact force: a fixed point that converges
+//!   while f_n depends weakly on the friction load (measured: a few passes
+//!   on a sliding block); if it does not settle within `max_iterations` the
+//!   last solve is kept and [`StepOutput::settled`] is false.
+//!   The direction ŝ is held within a step (explicit in the direction,
+//!   implicit in the magnitude): it is the node's slip relative to the
+//!   instrument surface over the previous step (or the stick force's at the
+//!   transition). After the step the anchor q moves to where the node is,
+//!   projected onto the instrument surface, so a later stick holds it
+//!   there, and ŝ is updated from the step's slip.
+//! * **slip → stick**: when the step's relative tangential slip reverses
+//!   (against ŝ) or its speed falls below [`ContactSettings::stick_speed`],
+//!   the contact sticks again at its anchor (once per step per contact; if
+//!   the stick force is then outside the cone it slips again and stays so
+//!   for the step, which bounds stick–slip chatter within a step).
+//! * **onset**: a node that enters a Coulomb instrument with a tangential
+//!   speed ≥ `stick_speed` relative to its surface starts in slip (anchored
+//!   at its projected start position, ŝ along that speed); slower nodes
+//!   start in stick at the nearest surface point. (Sticking the entry point
+//!   of a sliding node, as 4.2.1.1 does for the stick law, pulls it back
+//!   along the surface and feeds energy into rocking modes.)
+//! * **loss** as for sticking contacts: F·n < −release_force (4.2.1.3).
+//!
+//! Limits: rate-independent Coulomb friction (one μ, static = kinetic), the
+//! slip direction lags one step (an O(h) error where the slip direction
+//! turns), and a node touching two instruments is held by the first.
 
 pub mod clock;
 pub mod dim;
@@ -36,7 +86,8 @@ mod superpose;
 pub use clock::{Clock, PlannedStep, Sampler};
 pub use dim::{Dim, DimOps};
 
-use crate::contact::contacts::{Contact, ContactEvent, ContactEventKind, RemeshEvent};
+use crate::contact::contacts::{Contact, ContactEvent, ContactEventKind, RemeshEvent, StickSlip};
+use crate::contact::friction::{classify, split, ContactMode};
 use crate::contact::kappa::{KappaControl, KappaRule, KappaState};
 use crate::contact::law::ContactLaw;
 use crate::contact::motion::{Motion, RigidPose};
@@ -48,6 +99,11 @@ use crate::material::Kappa;
 use nalgebra::{SVector, Vector3};
 use std::time::Instant;
 use superpose::Superposition;
+
+/// Relative tolerance of the friction fixed point: passes repeat until no
+/// slipping contact's friction force changes by more than this times the
+/// largest contact force of the pass.
+const FRICTION_RTOL: f64 = 1e-9;
 
 /// The instrument type of dimension D.
 pub type InstrumentOf<const D: usize> = <Dim<D> as DimOps<D>>::Instrument;
@@ -123,8 +179,14 @@ pub struct ContactSettings {
     pub max_iterations: usize,
     /// Who switches κ. Default the contacts, by Eq. 4.5.
     pub kappa: KappaControl,
-    /// The contact law. Default sticking.
+    /// The contact law of every instrument that has none of its own
+    /// ([`crate::contact::shape::ContactShape::contact_law`]); change one
+    /// with [`World::set_contact_law`]. Default sticking.
     pub law: ContactLaw,
+    /// Slip → stick: a slipping contact sticks again when its slip speed
+    /// relative to the instrument surface falls below this (m/s), > 0.
+    /// Default 1e-5.
+    pub stick_speed: f64,
     /// Narrow-area remeshing options (2D).
     pub remesh: RemeshOptions,
 }
@@ -136,6 +198,7 @@ impl Default for ContactSettings {
             max_iterations: 30,
             kappa: KappaControl::Contact(KappaRule::AllLost),
             law: ContactLaw::Stick,
+            stick_speed: 1e-5,
             remesh: RemeshOptions::default(),
         }
     }
@@ -162,6 +225,16 @@ pub struct Wrench<const D: usize> {
     pub moment: Vector3<f64>,
     /// Nodes in contact.
     pub contacts: usize,
+    /// Σ f·n over its contacts (N): the normal force sum, n the outward
+    /// instrument normal at each touched point (≥ 0 while it presses).
+    pub normal: f64,
+    /// Σ f_t (N, world): the tangential (friction) force sum.
+    pub tangential: SVector<f64, D>,
+    /// Σ |f_t| (N): equals μ · (normal sum of the slipping contacts) for the
+    /// slipping contacts.
+    pub tangential_magnitude: f64,
+    /// Contacts in slip (Coulomb law).
+    pub slipping: usize,
 }
 
 /// What one step produces.
@@ -188,6 +261,11 @@ pub struct StepOutput<const D: usize> {
     pub solves: usize,
     /// Newton iterations of this step (nonlinear strain measures).
     pub newton_iterations: usize,
+    /// Solve / release / onset / stick–slip passes of this step.
+    pub passes: usize,
+    /// False if the passes hit `max_iterations` before contacts, modes and
+    /// friction forces stopped changing (the last solve is kept).
+    pub settled: bool,
 }
 
 /// A simulated object with its constraints and instruments, stepped from
@@ -210,6 +288,8 @@ where
     fixed: Vec<bool>,
     instruments: Vec<InstrumentOf<D>>,
     motion: Vec<Motion<D>>,
+    /// Contact law per instrument.
+    laws: Vec<ContactLaw>,
     contacts: Vec<Contact<D>>,
     settings: ContactSettings,
     integrator: Integrator,
@@ -247,6 +327,10 @@ where
         let state = State::rest(model.n_dofs(), model.n_elements(), FeModel::<D>::NV);
         let f_ext = model.gravity_load();
         let ni = instruments.len();
+        let laws = instruments
+            .iter()
+            .map(|i| i.contact_law().unwrap_or(settings.law))
+            .collect();
         let mut w = Self {
             model,
             state,
@@ -260,6 +344,7 @@ where
             fixed: Vec::new(),
             instruments,
             motion: vec![Motion::Scripted; ni],
+            laws,
             contacts: Vec::new(),
             settings,
             integrator: Integrator::Implicit(ImplicitSolver::new()),
@@ -395,6 +480,36 @@ where
         }
     }
 
+    /// Sets the contact law of instrument `i` (from the next step on). A
+    /// slipping contact of it that becomes [`ContactLaw::Stick`] sticks
+    /// where its node is now.
+    pub fn set_contact_law(&mut self, i: usize, law: ContactLaw) -> Result<(), WorldError> {
+        if i >= self.laws.len() {
+            return Err(WorldError::Input(format!(
+                "instrument index {i} out of range ({} instruments)",
+                self.laws.len()
+            )));
+        }
+        law.validate()
+            .map_err(|e| WorldError::Input(format!("contact law of instrument {i}: {e}")))?;
+        self.laws[i] = law;
+        if law.is_stick() {
+            for c in self.contacts.iter_mut().filter(|c| c.instrument == i) {
+                if c.mode == StickSlip::Slip {
+                    c.mode = StickSlip::Stick;
+                    c.friction = SVector::zeros();
+                    self.cons_valid = false;
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// The contact law of instrument `i` (None if out of range).
+    pub fn contact_law(&self, i: usize) -> Option<ContactLaw> {
+        self.laws.get(i).copied()
+    }
+
     /// Returns instrument `i` to its scripted path.
     pub fn follow_script(&mut self, i: usize) {
         if let Some(m) = self.motion.get_mut(i) {
@@ -458,7 +573,7 @@ where
         }
     }
 
-    fn rebuild_cons(&mut self) {
+    fn rebuild_cons(&mut self, rows: &[(Vec<(usize, f64)>, f64)]) {
         let mut cons = self.base.clone();
         if !self.contacts.is_empty() {
             let groups: Vec<usize> = self
@@ -466,31 +581,105 @@ where
                 .iter()
                 .map(|i| cons.group(&format!("contact:{}", i.name())))
                 .collect();
+            let mut r = 0;
             for c in &self.contacts {
-                for k in 0..D {
-                    cons.prescribe(
-                        c.node * D + k,
+                let nr = match c.mode {
+                    StickSlip::Stick => D,
+                    StickSlip::Slip => 1,
+                };
+                for (terms, _) in &rows[r..r + nr] {
+                    cons.push(
+                        terms.clone(),
                         Trajectory::constant(0.0),
                         groups[c.instrument],
                     );
                 }
+                r += nr;
             }
         }
         self.cons = cons;
         self.cons_valid = true;
     }
 
-    /// Contact targets (dof, u at t1) of the current contacts.
-    fn targets(&self, t1: f64) -> Vec<(usize, f64)> {
-        let mut out = Vec::with_capacity(self.contacts.len() * D);
+    /// Contact rows of the current contacts at t1, `(terms, b)` with
+    /// Σ c_k u[d_k] = b: a sticking contact D rows u_node = p + R q − X
+    /// (4.2.1.2), a slipping one the normal row n·(u_node − (p + R q − X))
+    /// = 0; and the friction loads `(dof, f)` of the slipping contacts.
+    #[allow(clippy::type_complexity)]
+    fn contact_rows(&self, t1: f64) -> (Vec<(Vec<(usize, f64)>, f64)>, Vec<(usize, f64)>) {
+        let mut rows = Vec::with_capacity(self.contacts.len() * D);
+        let mut loads = Vec::new();
         for c in &self.contacts {
             let x = self.point_motion(c.instrument, &c.q, t1)[0];
             let xr = self.model.mesh.nodes[c.node];
-            for k in 0..D {
-                out.push((c.node * D + k, x[k] - xr[k]));
+            match c.mode {
+                StickSlip::Stick => {
+                    for k in 0..D {
+                        rows.push((vec![(c.node * D + k, 1.0)], x[k] - xr[k]));
+                    }
+                }
+                StickSlip::Slip => {
+                    let n = self.pose(c.instrument, t1).R_WI * c.n;
+                    let terms = (0..D).map(|k| (c.node * D + k, n[k])).collect();
+                    rows.push((terms, n.dot(&(x - xr))));
+                    for k in 0..D {
+                        if c.friction[k] != 0.0 {
+                            loads.push((c.node * D + k, c.friction[k]));
+                        }
+                    }
+                }
+            }
+        }
+        (rows, loads)
+    }
+
+    /// Per contact row, the force terms of a slipping contact on the
+    /// superposition path: w = n + μ t̂ (t̂ = −slip direction), so that its
+    /// multiplier λ = f_n carries the friction μ f_n t̂ implicitly; None for
+    /// sticking rows (and on the KKT path, where the friction is a lagged
+    /// load).
+    fn row_forces(&self, t1: f64) -> Vec<Option<Vec<(usize, f64)>>> {
+        let mut out = Vec::with_capacity(self.contacts.len() * D);
+        for c in &self.contacts {
+            match c.mode {
+                StickSlip::Stick => out.extend((0..D).map(|_| None)),
+                StickSlip::Slip => {
+                    let n = self.pose(c.instrument, t1).R_WI * c.n;
+                    let w = n - c.slip_dir * self.laws[c.instrument].mu();
+                    out.push(Some((0..D).map(|k| (c.node * D + k, w[k])).collect()));
+                }
             }
         }
         out
+    }
+
+    /// Force of each contact on the object (N, world) from the row
+    /// multipliers λ: sticking λ itself; slipping λ_n n + friction, the
+    /// friction μ λ_n t̂ on the superposition path (implicit), the lagged
+    /// load on the KKT path.
+    fn contact_forces(&self, lambda: &[f64], t1: f64) -> Vec<SVector<f64, D>> {
+        let mut r = 0;
+        let implicit = self.superpose.is_some();
+        self.contacts
+            .iter()
+            .map(|c| match c.mode {
+                StickSlip::Stick => {
+                    let f = SVector::<f64, D>::from_fn(|k, _| lambda[r + k]);
+                    r += D;
+                    f
+                }
+                StickSlip::Slip => {
+                    let n = self.pose(c.instrument, t1).R_WI * c.n;
+                    let f = if implicit {
+                        (n - c.slip_dir * self.laws[c.instrument].mu()) * lambda[r]
+                    } else {
+                        n * lambda[r] + c.friction
+                    };
+                    r += 1;
+                    f
+                }
+            })
+            .collect()
     }
 
     /// One solve with the current contacts: (next, base multipliers, λ).
@@ -502,7 +691,12 @@ where
         newton: &mut usize,
     ) -> Result<(State, Vec<f64>, Vec<f64>), WorldError> {
         let t = self.state.t;
-        let targets = self.targets(t1);
+        let (rows, loads) = self.contact_rows(t1);
+        let row_forces = if self.superpose.is_some() {
+            self.row_forces(t1)
+        } else {
+            Vec::new()
+        };
         if let Some(sp) = self.superpose.as_mut() {
             let Integrator::Implicit(solver) = &mut self.integrator else {
                 unreachable!("superposition needs the implicit integrator")
@@ -515,7 +709,7 @@ where
                 *x0 = Some((a, rep.multipliers));
             }
             let (xs, ms) = x0.as_ref().expect("set above");
-            if targets.is_empty() {
+            if rows.is_empty() {
                 return Ok((xs.clone(), ms.clone(), Vec::new()));
             }
             return sp
@@ -526,21 +720,41 @@ where
                     &self.state,
                     xs,
                     ms,
-                    &targets,
+                    &rows,
+                    &row_forces,
+                    &[],
                     h,
                 )
                 .map_err(|source| WorldError::Solve { t, source });
         }
-        if !self.cons_valid {
-            self.rebuild_cons();
-        }
         let nb = self.base.len();
-        for (r, &(_, b)) in targets.iter().enumerate() {
-            self.cons.set_target(nb + r, Trajectory::constant(b));
+        // a slipping contact's normal row changes its coefficients when the
+        // instrument turns or the anchor moves on a curved surface
+        let stale = self.cons_valid
+            && self.contacts.iter().any(|c| c.mode == StickSlip::Slip)
+            && (self.cons.len() != nb + rows.len()
+                || rows
+                    .iter()
+                    .zip(&self.cons.rows[nb..])
+                    .any(|((terms, _), row)| *terms != row.terms));
+        if !self.cons_valid || stale {
+            self.rebuild_cons(&rows);
         }
+        for (r, (_, b)) in rows.iter().enumerate() {
+            self.cons.set_target(nb + r, Trajectory::constant(*b));
+        }
+        let f_ext: std::borrow::Cow<[f64]> = if loads.is_empty() {
+            std::borrow::Cow::Borrowed(&self.f_ext)
+        } else {
+            let mut f = self.f_ext.clone();
+            for &(d, v) in &loads {
+                f[d] += v;
+            }
+            std::borrow::Cow::Owned(f)
+        };
         let (next, rep) = self
             .integrator
-            .step(&self.model, &self.cons, &self.state, h, &self.f_ext)
+            .step(&self.model, &self.cons, &self.state, h, &f_ext)
             .map_err(|source| WorldError::Solve { t, source })?;
         self.solves += 1;
         *newton += rep.newton_iterations;
@@ -598,26 +812,31 @@ where
         let mut newton = 0usize;
         let solves0 = self.solves;
         let mut x0: Option<(State, Vec<f64>)> = None;
-        let (mut next, base_mult, lambda) = loop {
+        let mut settled = true;
+        for c in self.contacts.iter_mut() {
+            c.restuck = 0;
+        }
+        let (mut next, base_mult, forces) = loop {
             iter += 1;
             let (next, base_mult, lambda) = self.solve(h, t1, &mut x0, &mut newton)?;
             if !next.u.iter().all(|x| x.is_finite()) {
                 return Err(WorldError::Diverged { t: t1 });
             }
-            if iter >= self.settings.max_iterations || ni == 0 {
-                break (next, base_mult, lambda);
+            let forces = self.contact_forces(&lambda, t1);
+            if ni == 0 {
+                break (next, base_mult, forces);
+            }
+            if iter >= self.settings.max_iterations {
+                settled = false;
+                break (next, base_mult, forces);
             }
             // losses
             let mut keep = Vec::with_capacity(self.contacts.len());
             let mut changed = false;
             for (ci, c) in self.contacts.iter().enumerate() {
-                let f = SVector::<f64, D>::from_fn(|k, _| lambda[D * ci + k]);
+                let f = forces[ci];
                 let n = pose1[c.instrument].R_WI * c.n;
-                if !self
-                    .settings
-                    .law
-                    .keeps(f.dot(&n), self.settings.release_force)
-                {
+                if !self.laws[c.instrument].keeps(f.dot(&n), self.settings.release_force) {
                     changed = true;
                     released_now.push(c.node);
                     out_events.push(ContactEvent {
@@ -633,6 +852,15 @@ where
             if changed {
                 self.contacts = keep;
                 self.cons_valid = false;
+                continue;
+            }
+            // stick ↔ slip and the lagged friction force (module docs)
+            let (modes_changed, friction_changed) =
+                self.update_friction(&next, &forces, &pose1, h, t1);
+            if modes_changed {
+                self.cons_valid = false;
+            }
+            if modes_changed || friction_changed {
                 continue;
             }
             // onsets
@@ -667,17 +895,38 @@ where
                     let xp = self.model.mesh.nodes[node]
                         + SVector::<f64, D>::from_fn(|k, _| self.state.u[node * D + k]);
                     let q_prev = pose0[ii].inverse_apply(&xp);
-                    let (qb, n) = inst
-                        .entry_point(&q_prev, &q)
-                        .unwrap_or_else(|| inst.project_local(&q));
+                    // sticking law: where the relative motion entered
+                    // (4.2.1.1); Coulomb law: the nearest surface point, so
+                    // that a node arriving with tangential speed is not
+                    // pulled back along the surface to its entry point
+                    let (qb, n) = if self.laws[ii].is_stick() {
+                        inst.entry_point(&q_prev, &q)
+                            .unwrap_or_else(|| inst.project_local(&q))
+                    } else {
+                        inst.project_local(&q)
+                    };
                     in_contact[node] = true;
-                    new_contacts.push(Contact {
-                        node,
-                        instrument: ii,
-                        q: qb,
-                        n,
-                        onset: t1,
-                    });
+                    let mut contact = Contact::stick(node, ii, qb, n, t1);
+                    if !self.laws[ii].is_stick() {
+                        // a node arriving with a tangential speed relative to
+                        // the surface starts sliding (friction against that
+                        // speed); else it sticks
+                        let va = self.point_motion(ii, &qb, t1)[1];
+                        let nw = pose.R_WI * n;
+                        let v_rel = (x - xp) / h - va;
+                        let v_t = v_rel - nw * v_rel.dot(&nw);
+                        if v_t.norm() >= self.settings.stick_speed {
+                            // anchored where the node was at the step start
+                            // (projected), so that its slip over the step is
+                            // measured from there as for any slipping contact
+                            let (q0, n0) = inst.project_local(&q_prev);
+                            contact.q = q0;
+                            contact.n = n0;
+                            contact.mode = StickSlip::Slip;
+                            contact.slip_dir = v_t / v_t.norm();
+                        }
+                    }
+                    new_contacts.push(contact);
                 }
                 if remesh_for.is_some() {
                     break;
@@ -712,13 +961,13 @@ where
                         if moved.iter().any(|c| c.node == nn) {
                             continue;
                         }
-                        moved.push(Contact {
-                            node: nn,
-                            instrument: ii,
-                            q: verts[k],
-                            n: <Dim<D> as DimOps<D>>::vertex_normal(&verts, k),
-                            onset: t1,
-                        });
+                        moved.push(Contact::stick(
+                            nn,
+                            ii,
+                            verts[k],
+                            <Dim<D> as DimOps<D>>::vertex_normal(&verts, k),
+                            t1,
+                        ));
                         out_events.push(ContactEvent {
                             t: t1,
                             node: nn,
@@ -768,7 +1017,7 @@ where
                 self.cons_valid = false;
                 continue;
             }
-            break (next, base_mult, lambda);
+            break (next, base_mult, forces);
         };
         self.steps += 1;
         next.t = t_out;
@@ -780,15 +1029,26 @@ where
                 force: SVector::<f64, D>::zeros(),
                 moment: Vector3::zeros(),
                 contacts: 0,
+                normal: 0.0,
+                tangential: SVector::<f64, D>::zeros(),
+                tangential_magnitude: 0.0,
+                slipping: 0,
             };
             ni
         ];
         let pose_t: Vec<RigidPose<D>> = (0..ni).map(|i| self.pose(i, t)).collect();
         for (ci, c) in self.contacts.iter().enumerate() {
-            let f = SVector::<f64, D>::from_fn(|k, _| lambda[D * ci + k]);
+            let f = forces[ci];
             let arm = pose_t[c.instrument].R_WI * c.q;
             let w = &mut wrenches[c.instrument];
             w.force += f;
+            let (f_n, f_t) = split(&f, &(pose_t[c.instrument].R_WI * c.n));
+            w.normal += f_n;
+            w.tangential += f_t;
+            w.tangential_magnitude += f_t.norm();
+            if c.mode == StickSlip::Slip {
+                w.slipping += 1;
+            }
             if D == 2 {
                 w.moment.z += arm[0] * f[1] - arm[1] * f[0];
             } else {
@@ -798,6 +1058,33 @@ where
             w.contacts += 1;
         }
         let group_forces = self.base.group_forces(D, &base_mult);
+        // a slipping contact's anchor moves to where its node is now,
+        // projected onto the instrument surface (so a later stick holds it
+        // there)
+        let stick_slip = self.settings.stick_speed * h;
+        for ci in 0..self.contacts.len() {
+            if self.contacts[ci].mode == StickSlip::Slip {
+                let c = &self.contacts[ci];
+                let x = self.model.mesh.nodes[c.node]
+                    + SVector::<f64, D>::from_fn(|k, _| next.u[c.node * D + k]);
+                // the step's slip sets the direction of the next step's
+                // friction
+                let n = pose_t[c.instrument].R_WI * c.n;
+                let s = x - self.point_motion(c.instrument, &c.q, t)[0];
+                let s_t = s - n * s.dot(&n);
+                let dir = if s_t.norm() >= stick_slip {
+                    s_t / s_t.norm()
+                } else {
+                    c.slip_dir
+                };
+                let (qb, nb) = self.instruments[c.instrument]
+                    .project_local(&pose_t[c.instrument].inverse_apply(&x));
+                let c = &mut self.contacts[ci];
+                c.q = qb;
+                c.n = nb;
+                c.slip_dir = dir;
+            }
+        }
         for ii in 0..ni {
             let count = wrenches[ii].contacts;
             if count == 0 && self.prev_counts[ii] > 0 {
@@ -868,7 +1155,85 @@ where
             interface_gap: gap,
             solves: self.solves - solves0,
             newton_iterations: newton,
+            passes: iter,
+            settled,
         })
+    }
+
+    /// Stick ↔ slip decisions and the lagged friction force after a solve
+    /// (module docs, "Friction"). Returns (a mode changed, a friction force
+    /// of a slipping contact changed by more than the tolerance).
+    fn update_friction(
+        &mut self,
+        next: &State,
+        forces: &[SVector<f64, D>],
+        pose1: &[RigidPose<D>],
+        h: f64,
+        t1: f64,
+    ) -> (bool, bool) {
+        let mut modes = false;
+        let mut friction = false;
+        let fscale = forces.iter().fold(0.0f64, |m, f| m.max(f.norm()));
+        let tol = FRICTION_RTOL * fscale;
+        let stick_speed = self.settings.stick_speed;
+        let release = self.settings.release_force;
+        let implicit = self.superpose.is_some();
+        for ci in 0..self.contacts.len() {
+            let c = &self.contacts[ci];
+            let law = self.laws[c.instrument];
+            let ContactLaw::Coulomb { mu } = law else {
+                continue;
+            };
+            let n = pose1[c.instrument].R_WI * c.n;
+            let f = forces[ci];
+            match c.mode {
+                StickSlip::Stick => {
+                    if let ContactMode::Slip { force } = classify(law, &f, &n, release) {
+                        let (_, f_t) = split(&f, &n);
+                        // first slip pass: the node slips against the
+                        // tangential force that held it
+                        let dir = -f_t / f_t.norm();
+                        let c = &mut self.contacts[ci];
+                        c.mode = StickSlip::Slip;
+                        c.friction = force;
+                        c.slip_dir = dir;
+                        modes = true;
+                    }
+                }
+                StickSlip::Slip => {
+                    // relative tangential motion over the step: the node
+                    // started the step at its anchor
+                    let x = self.model.mesh.nodes[c.node]
+                        + SVector::<f64, D>::from_fn(|k, _| next.u[c.node * D + k]);
+                    let xa = self.point_motion(c.instrument, &c.q, t1)[0];
+                    let s = x - xa;
+                    let s_t = s - n * s.dot(&n);
+                    let assumed = c.slip_dir;
+                    let slow = s_t.norm() < stick_speed * h;
+                    let reversed = !slow && s_t.dot(&assumed) < 0.0;
+                    let f_n = f.dot(&n);
+                    if (reversed || slow) && c.restuck == 0 {
+                        let c = &mut self.contacts[ci];
+                        c.mode = StickSlip::Stick;
+                        c.friction = SVector::zeros();
+                        c.restuck += 1;
+                        modes = true;
+                        continue;
+                    }
+                    // the direction is held within the step (updated from
+                    // the step's slip at its end); the magnitude μ f_n is
+                    // implicit on the superposition path, a lagged fixed
+                    // point on the KKT path
+                    let new_f = -assumed * (mu * f_n.max(0.0));
+                    let c = &mut self.contacts[ci];
+                    if !implicit && (new_f - c.friction).norm() > tol {
+                        friction = true;
+                    }
+                    c.friction = new_f;
+                }
+            }
+        }
+        (modes, friction)
     }
 
     fn prev_counts_resize(&mut self) {
