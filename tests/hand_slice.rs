@@ -25,7 +25,6 @@ fn edges(p: &[Point2<f64>]) -> Vec<f64> {
 }
 
 #[test]
-#[ignore = "fails: polyhedron cut gives wrong vertices for boxes/cylinders (spheres and axis-aligned pads pass); see the hand report"]
 fn box_cut_at_an_angle_is_the_predicted_rectangle() {
     let (a, b, c) = (0.01, 0.02, 0.03); // half extents
     let shape = CollisionShape::Box {
@@ -159,7 +158,6 @@ fn sphere_section_is_a_circle_of_radius_sqrt_r2_minus_d2() {
 }
 
 #[test]
-#[ignore = "fails: polyhedron cut gives wrong vertices for boxes/cylinders (spheres and axis-aligned pads pass); see the hand report"]
 fn cylinder_cut_along_its_axis_is_a_2r_by_length_rectangle() {
     let (r, len) = (0.006, 0.04);
     let shape = CollisionShape::Cylinder {
@@ -230,4 +228,40 @@ fn gripper_pads_in_the_closing_plane() {
         let inner = poly.iter().map(|p| sign * p.x).fold(f64::MAX, f64::min);
         close(inner, q_open, 1e-15, "inner face");
     }
+}
+
+/// The section must not depend on how the box is posed: rounding makes the
+/// points on one side of the section arrive in arbitrary order, which a
+/// hull with a collinearity tolerance inside its chain got wrong (it
+/// dropped true corners). Sweep poses and tilts.
+#[test]
+fn box_sections_are_rectangles_in_every_pose() {
+    let (a, b, c) = (0.01, 0.02, 0.03);
+    let shape = CollisionShape::Box {
+        size: Vector3::new(2.0 * a, 2.0 * b, 2.0 * c),
+    };
+    let mut worst: f64 = 0.0;
+    for k in 0..200 {
+        let t = k as f64;
+        let x_ws = Isometry3::from_parts(
+            Translation3::new(0.1 * (t * 0.37).sin(), 0.2 * (t * 0.11).cos(), 0.05 * t),
+            UnitQuaternion::from_euler_angles(t * 0.731, -t * 0.377, t * 1.113),
+        );
+        let alpha = (5.0 + 80.0 * ((t * 0.618) % 1.0)).to_radians();
+        let n = Vector3::new(0.0, alpha.sin(), alpha.cos());
+        let plane = SlicePlane::new(
+            x_ws * Point3::origin(),
+            x_ws.rotation * n,
+            x_ws.rotation * Vector3::x(),
+        )
+        .unwrap();
+        let poly = slice_shape(&shape, &x_ws, &plane, &SliceOptions::default()).unwrap();
+        assert_eq!(poly.len(), 4, "pose {k}: {poly:?}");
+        let long = 2.0 * (b / alpha.cos()).min(c / alpha.sin());
+        let rel = (polygon_area(&poly) - 2.0 * a * long).abs() / (2.0 * a * long);
+        worst = worst.max(rel);
+        assert!(rel < 1e-12, "pose {k}: area off by {rel}");
+        close(polygon_width(&poly), 2.0 * a, 1e-14, "width 2a");
+    }
+    println!("worst relative area error over 200 poses: {worst:e}");
 }

@@ -220,7 +220,18 @@ pub fn slice_shape(
     Some(hull)
 }
 
-/// Andrew's monotone chain: counter-clockwise hull, collinear points dropped.
+/// Counter-clockwise convex hull of `pts` (sorted in place), without
+/// repeated or collinear vertices.
+///
+/// Andrew's monotone chain with the exact orientation sign (a point is
+/// dropped when it is not strictly left of the chain), then a clean-up
+/// pass that removes, one at a time, vertices lying within
+/// `1e-10 · span` of the segment joining their neighbours, or on its
+/// wrong side (rounding noise). A tolerance inside the chain itself would
+/// be wrong: points on one polygon side, sorted by a coordinate that is
+/// equal up to rounding, come in arbitrary order along that side, and a
+/// tolerant test then drops a true corner as "collinear" with a point
+/// lying beyond the previous one in the opposite direction.
 pub fn convex_hull_2d(pts: &mut [Point2<f64>]) -> Vec<Point2<f64>> {
     pts.sort_by(|a, b| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)));
     if pts.len() < 3 {
@@ -229,28 +240,43 @@ pub fn convex_hull_2d(pts: &mut [Point2<f64>]) -> Vec<Point2<f64>> {
     let cross = |o: &Point2<f64>, a: &Point2<f64>, b: &Point2<f64>| {
         (a.x - o.x) * (b.y - o.y) - (a.y - o.y) * (b.x - o.x)
     };
-    let span = (pts[pts.len() - 1] - pts[0]).norm().max(1e-300);
-    let tol = 1e-14 * span * span;
-    let mut lower: Vec<Point2<f64>> = Vec::new();
-    for p in pts.iter() {
-        while lower.len() >= 2 && cross(&lower[lower.len() - 2], &lower[lower.len() - 1], p) <= tol
-        {
-            lower.pop();
+    let chain = |it: &mut dyn Iterator<Item = &Point2<f64>>| {
+        let mut c: Vec<Point2<f64>> = Vec::new();
+        for p in it {
+            while c.len() >= 2 && cross(&c[c.len() - 2], &c[c.len() - 1], p) <= 0.0 {
+                c.pop();
+            }
+            c.push(*p);
         }
-        lower.push(*p);
-    }
-    let mut upper: Vec<Point2<f64>> = Vec::new();
-    for p in pts.iter().rev() {
-        while upper.len() >= 2 && cross(&upper[upper.len() - 2], &upper[upper.len() - 1], p) <= tol
-        {
-            upper.pop();
+        c.pop();
+        c
+    };
+    let mut hull = chain(&mut pts.iter());
+    hull.extend(chain(&mut pts.iter().rev()));
+    let span = pts
+        .iter()
+        .map(|p| (p - pts[0]).norm())
+        .fold(0.0, f64::max)
+        .max(1e-300);
+    let tol = 1e-10 * span;
+    loop {
+        let n = hull.len();
+        if n < 3 {
+            return hull;
         }
-        upper.push(*p);
+        let redundant = (0..n).find(|&i| {
+            let (p, v, q) = (hull[(i + n - 1) % n], hull[i], hull[(i + 1) % n]);
+            let e = q - p;
+            let len = e.norm();
+            (v - p).norm() <= tol || len <= tol || (v - p).perp(&e) / len <= tol
+        });
+        match redundant {
+            Some(i) => {
+                hull.remove(i);
+            }
+            None => return hull,
+        }
     }
-    lower.pop();
-    upper.pop();
-    lower.extend(upper);
-    lower
 }
 
 /// Signed area (m², positive counter-clockwise) of a polygon.
