@@ -88,7 +88,6 @@ const TWISTED: &str = r#"<robot name="twisted">
 </robot>"#;
 
 #[test]
-#[ignore = "dynamic mode unfinished: the servo/rapier step diverges (NaN) or misses targets; see the hand report"]
 fn rapier_poses_match_forward_kinematics() {
     let m = load_urdf_str(
         TWISTED,
@@ -155,7 +154,6 @@ fn rapier_poses_match_forward_kinematics() {
 }
 
 #[test]
-#[ignore = "dynamic mode unfinished: the servo/rapier step diverges (NaN) or misses targets; see the hand report"]
 fn closing_on_nothing_reaches_the_target_within_the_velocity_limit() {
     // gripper: 40 mm open -> 10 mm, 0.1 m/s limit: 0.3 s of travel
     let m = shipped("parallel_gripper.urdf");
@@ -220,7 +218,6 @@ fn push(model: &HandModel, link: &str, f: Vector3<f64>) -> Vec<Wrench> {
 }
 
 #[test]
-#[ignore = "dynamic mode unfinished: the servo/rapier step diverges (NaN) or misses targets; see the hand report"]
 fn a_constant_load_beyond_the_effort_limit_stalls_the_finger() {
     let m = one_finger();
     let i = m.joint_index("slide").unwrap();
@@ -292,7 +289,6 @@ fn press_on_spring(k: f64, q_wall: f64, implicit: bool) -> (f64, f64, f64) {
 }
 
 #[test]
-#[ignore = "dynamic mode unfinished: the servo/rapier step diverges (NaN) or misses targets; see the hand report"]
 fn closing_on_a_contact_stalls_at_the_effort_limit_without_chatter() {
     // soft food contact, 2e4 N/m: plain staggering is stable (ω_c h = 0.63)
     let (f, q, p2p) = press_on_spring(2e4, 0.02, false);
@@ -316,7 +312,6 @@ fn closing_on_a_contact_stalls_at_the_effort_limit_without_chatter() {
 }
 
 #[test]
-#[ignore = "dynamic mode unfinished: the servo/rapier step diverges (NaN) or misses targets; see the hand report"]
 fn the_mimic_finger_shares_the_drive_squeeze_force_is_half_the_effort() {
     // both pads on springs: left pad pushed +y, right pad −y (the object);
     // the leader's 140 N generalized effort loads two fingers: 70 N each.
@@ -357,7 +352,6 @@ fn the_mimic_finger_shares_the_drive_squeeze_force_is_half_the_effort() {
 }
 
 #[test]
-#[ignore = "dynamic mode unfinished: the servo/rapier step diverges (NaN) or misses targets; see the hand report"]
 fn base_motion_carries_every_link() {
     let m = shipped("parallel_gripper.urdf");
     let il = m.joint_index("left_finger_joint").unwrap();

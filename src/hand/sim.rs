@@ -96,6 +96,14 @@ pub struct HandSimOptions {
     pub servo_bandwidth: f64,
     /// Servo damping ratio, > 0. Default 1 (critical).
     pub servo_damping_ratio: f64,
+    /// Viscous damping of each joint's transmission (gearbox, lead screw)
+    /// as a damping ratio at the servo bandwidth: `b = 2 ζ_d m ω`
+    /// (N s/m or N m s/rad, `m` the dof's apparent inertia), added to the
+    /// URDF `<dynamics damping>` and integrated implicitly by rapier. It
+    /// keeps dissipating when the servo saturates (a stalled finger on an
+    /// elastic contact would otherwise ring undamped); it is not part of
+    /// the reported effort and does nothing at rest. ≥ 0; default 0.1.
+    pub drive_damping_ratio: f64,
     /// Mass (kg) given to links without `<inertial>` or with mass 0, > 0.
     /// Default 1e-3 kg (with the inertia of a 1 cm sphere of that mass).
     pub min_link_mass: f64,
@@ -113,6 +121,7 @@ impl Default for HandSimOptions {
             gravity: Vector3::new(0.0, 0.0, -9.81),
             servo_bandwidth: 25.0,
             servo_damping_ratio: 1.0,
+            drive_damping_ratio: 0.1,
             min_link_mass: 1e-3,
             initial_positions: None,
             initial_base_pose: Isometry3::identity(),
@@ -134,6 +143,12 @@ impl HandSimOptions {
             return bad(format!(
                 "servo_damping_ratio = {}: expected > 0",
                 self.servo_damping_ratio
+            ));
+        }
+        if !(self.drive_damping_ratio.is_finite() && self.drive_damping_ratio >= 0.0) {
+            return bad(format!(
+                "drive_damping_ratio = {}: expected ≥ 0",
+                self.drive_damping_ratio
             ));
         }
         if !(self.min_link_mass.is_finite() && self.min_link_mass > 0.0) {
@@ -223,6 +238,10 @@ struct Servo {
     target: f64,
     setpoint: f64,
     setpoint_rate: f64,
+    setpoint_accel: f64,
+    /// The set-point and its rate at the start of the step (time t).
+    setpoint_start: f64,
+    rate_start: f64,
     integral: f64,
     inertia: f64,
 }
@@ -261,12 +280,26 @@ fn x_to(axis: &Vector3<f64>) -> UnitQuaternion<f64> {
     })
 }
 
+/// The base's motion over one step: pose at its start, twist over it
+/// (finite differences of the scripted poses, world frame) and the change
+/// of the twist from the previous step over `h` (the acceleration).
+struct BaseKinematics {
+    x_prev: Isometry3<f64>,
+    v: Vector3<f64>,
+    omega: Vector3<f64>,
+    a: Vector3<f64>,
+    alpha: Vector3<f64>,
+}
+
 /// The rapier side of a dynamic hand.
 struct Rapier {
     world: rp::PhysicsWorld,
     bodies: Vec<rp::RigidBodyHandle>,
     /// Multibody joint handle per joint.
     joints: Vec<Option<rp::MultibodyJointHandle>>,
+    /// Mass (kg), centre of mass (link frame, m), inertia about it (link
+    /// axes, kg m²) per link.
+    mass_props: Vec<(f64, Vector3<f64>, Matrix3<f64>)>,
 }
 
 /// A simulated hand (see the module docs).
@@ -276,6 +309,8 @@ pub struct HandSim {
     t: f64,
     servos: Vec<Option<Servo>>,
     base_pose: Isometry3<f64>,
+    /// Base velocity (m/s) and angular velocity (rad/s) over the last step.
+    base_twist: (Vector3<f64>, Vector3<f64>),
     rapier: Option<Rapier>,
     /// Kinematic mode: the joint values and the last state.
     q: Vec<f64>,
@@ -327,6 +362,9 @@ impl HandSim {
                     target: q[i],
                     setpoint: q[i],
                     setpoint_rate: 0.0,
+                    setpoint_accel: 0.0,
+                    setpoint_start: q[i],
+                    rate_start: 0.0,
                     integral: 0.0,
                     inertia: 0.0,
                 })
@@ -351,6 +389,7 @@ impl HandSim {
             t: 0.0,
             servos,
             base_pose,
+            base_twist: (Vector3::zeros(), Vector3::zeros()),
             rapier: None,
             q,
             state,
@@ -405,26 +444,27 @@ impl HandSim {
         let model = &self.model;
         let mut world = rp::PhysicsWorld::new();
         world.gravity = rv(&self.options.gravity);
+        // One semi-implicit Euler step per call (module docs, "Integration").
+        world.integration_parameters.num_solver_iterations = 1;
+        world.integration_parameters.num_internal_pgs_iterations = 4;
         let x_rl = model.forward_kinematics(&vec![0.0; model.joints.len()]);
         let mut bodies = Vec::with_capacity(model.links.len());
         for (li, link) in model.links.iter().enumerate() {
             let x_wl = self.base_pose * x_rl[li];
+            // The root is a *fixed* body moved by `set_position` each step.
+            // A kinematic root is integrated twice per step by rapier 0.36
+            // (its multibody is listed once for the kinematic root and once
+            // for link 1 when the root is in the active island: the joints
+            // then move by 2 v h per step); with either, rapier sets the
+            // root's velocity to zero, so the base's motion enters the
+            // dynamics only through the inertial forces added in
+            // `step_dynamic`.
             let builder = if li == model.root {
-                rp::RigidBodyBuilder::kinematic_position_based()
+                rp::RigidBodyBuilder::fixed()
             } else {
                 rp::RigidBodyBuilder::dynamic()
             };
-            let (mass, com, inertia) = match &link.inertial {
-                Some(i) if i.mass > 0.0 => {
-                    let r = i.x_li.rotation.to_rotation_matrix();
-                    let inertia_l = r.matrix() * i.inertia * r.matrix().transpose();
-                    (i.mass, i.x_li.translation.vector, inertia_l)
-                }
-                _ => {
-                    let m = self.options.min_link_mass;
-                    (m, Vector3::zeros(), Matrix3::identity() * (0.4 * m * 1e-4))
-                }
-            };
+            let (mass, com, inertia) = self.link_mass_properties(li);
             let mi = rp::Matrix::from_cols(
                 rv(&inertia.column(0).into_owned()),
                 rv(&inertia.column(1).into_owned()),
@@ -464,86 +504,127 @@ impl HandSim {
                     b = b.limits(axis, [l.lower, l.upper]);
                 }
             }
+            // Parent before child (topological order): the parent is already
+            // in the multibody, the child is appended to it.
             joints[ji] = world.insert_multibody_joint(bodies[j.parent], bodies[j.child], b.build());
         }
+        let mass_props = (0..model.links.len())
+            .map(|li| self.link_mass_properties(li))
+            .collect();
         let mut rapier = Rapier {
             world,
             bodies,
             joints,
+            mass_props,
         };
-        // Initial joint values, mimic couplings, servo inertias.
+        // Initial joint values, damping, mimic couplings, servo inertias.
         let dof_axis = |k: JointKind| if k == JointKind::Prismatic { 0 } else { 3 };
-        if let Some(root_handle) = rapier.joints.iter().flatten().next().copied() {
-            let w = &mut rapier.world;
-            let link_of = |h: rp::MultibodyJointHandle, set: &rp::MultibodyJointSet| {
-                set.get(h).map(|(_, id)| id)
-            };
-            let mb_index = w
+        let zeta_d = self.options.drive_damping_ratio;
+        let omega_servo = 2.0 * std::f64::consts::PI * self.options.servo_bandwidth;
+        let w = &mut rapier.world;
+        let mb_index = model
+            .joints
+            .first()
+            .and_then(|j| w.multibody_joints.rigid_body_link(rapier.bodies[j.child]))
+            .map(|l| l.multibody);
+        if let Some(mbi) = mb_index {
+            let ids: Vec<Option<usize>> = rapier
+                .joints
+                .iter()
+                .map(|h| h.and_then(|h| w.multibody_joints.get(h).map(|(_, id)| id)))
+                .collect();
+            let mb = w
                 .multibody_joints
-                .rigid_body_link(rapier.bodies[model.joints[0].child])
-                .map(|l| l.multibody);
-            let _ = root_handle;
-            if let Some(mbi) = mb_index {
-                let ids: Vec<Option<usize>> = rapier
-                    .joints
-                    .iter()
-                    .map(|h| h.and_then(|h| link_of(h, &w.multibody_joints)))
-                    .collect();
-                let mb = w
-                    .multibody_joints
-                    .get_multibody_mut(mbi)
-                    .expect("multibody exists");
-                for (ji, j) in model.joints.iter().enumerate() {
-                    if j.kind == JointKind::Fixed || self.q[ji] == 0.0 {
-                        continue;
-                    }
-                    if let Some(id) = ids[ji] {
-                        if let Some(link) = mb.link_mut(id) {
-                            link.joint.apply_displacement(&[self.q[ji]]);
-                        }
-                    }
+                .get_multibody_mut(mbi)
+                .expect("multibody exists");
+            // Resolve the root first: a fresh multibody has a 6-dof free
+            // root; reading the fixed root body makes it a 0-dof fixed one
+            // at the body's pose, and the assembly ids final.
+            mb.forward_kinematics(&w.bodies, true);
+            for (ji, j) in model.joints.iter().enumerate() {
+                if j.kind == JointKind::Fixed || self.q[ji] == 0.0 {
+                    continue;
                 }
-                for (ji, j) in model.joints.iter().enumerate() {
-                    if let (Some(m), Some(id2), Some(id1)) = (
-                        j.mimic,
-                        ids[ji],
-                        ids.get(j.mimic.map_or(0, |m| m.leader)).copied().flatten(),
-                    ) {
-                        mb.add_dof_coupling(rp::MultibodyDofCoupling {
-                            link1: id1,
-                            dof1: 0,
-                            axis1: dof_axis(model.joints[m.leader].kind),
-                            link2: id2,
-                            dof2: 0,
-                            axis2: dof_axis(j.kind),
-                            coeff: m.multiplier,
-                            offset: m.offset,
-                        });
-                    }
+                if let Some(link) = ids[ji].and_then(|id| mb.link_mut(id)) {
+                    link.joint.apply_displacement(&[self.q[ji]]);
                 }
-                mb.forward_kinematics(&w.bodies, true);
-                mb.update_rigid_bodies(&mut w.bodies, false);
-                let inv = mb.dof_inverse_inertia(&w.bodies);
-                for (ji, _) in model.joints.iter().enumerate() {
-                    let Some(id) = ids[ji] else { continue };
-                    let Some(link) = mb.link(id) else { continue };
-                    if link.joint().ndofs() == 0 {
-                        continue;
-                    }
-                    let k = link.assembly_id();
-                    let m = if k < inv.len() && inv[k] > 0.0 {
-                        1.0 / inv[k]
-                    } else {
-                        0.0
-                    };
-                    let (root, gain) = model.mimic_root(ji);
-                    if let Some(s) = self.servos[root].as_mut() {
-                        s.inertia += gain * gain * m;
-                    }
+            }
+            // rapier gives every free angular dof a damping of
+            // 0.1 N m s/rad by default (a time constant of 1e-4 s on a 1e-5
+            // kg m² phalanx): use the URDF `<dynamics damping>` instead.
+            for (ji, j) in model.joints.iter().enumerate() {
+                if j.kind == JointKind::Fixed {
+                    continue;
                 }
+                if let Some(a) = ids[ji].and_then(|id| mb.link(id)).map(|l| l.assembly_id()) {
+                    mb.damping_mut()[a] = j.damping.max(0.0);
+                }
+            }
+            for (ji, j) in model.joints.iter().enumerate() {
+                let Some(m) = j.mimic else { continue };
+                if let (Some(id2), Some(id1)) = (ids[ji], ids[m.leader]) {
+                    mb.add_dof_coupling(rp::MultibodyDofCoupling {
+                        link1: id1,
+                        dof1: 0,
+                        axis1: dof_axis(model.joints[m.leader].kind),
+                        link2: id2,
+                        dof2: 0,
+                        axis2: dof_axis(j.kind),
+                        coeff: m.multiplier,
+                        offset: m.offset,
+                    });
+                }
+            }
+            mb.forward_kinematics(&w.bodies, true);
+            mb.update_rigid_bodies(&mut w.bodies, true);
+            // A zero-length step applies the user changes: the bodies' mass
+            // properties (zero until then, and rapier's mass matrix would
+            // read 1 on every dof) and the link poses.
+            w.integration_parameters.dt = 0.0;
+            w.step();
+            let mb = w
+                .multibody_joints
+                .get_multibody_mut(mbi)
+                .expect("multibody exists");
+            let inv = mb.dof_inverse_inertia(&w.bodies);
+            for (ji, j) in model.joints.iter().enumerate() {
+                if j.kind == JointKind::Fixed {
+                    continue;
+                }
+                let Some(link) = ids[ji].and_then(|id| mb.link(id)) else {
+                    continue;
+                };
+                let k = link.assembly_id();
+                let m = if k < inv.len() && inv[k] > 0.0 {
+                    1.0 / inv[k]
+                } else {
+                    0.0
+                };
+                let (root, gain) = model.mimic_root(ji);
+                if let Some(s) = self.servos[root].as_mut() {
+                    s.inertia += gain * gain * m;
+                }
+                // Transmission damping (module docs, "The servos").
+                mb.damping_mut()[k] = j.damping.max(0.0) + 2.0 * zeta_d * m * omega_servo;
             }
         }
         self.rapier = Some(rapier);
+    }
+
+    /// Mass (kg), centre of mass in the link frame (m) and inertia about
+    /// it in link axes (kg m²) of link `li`, as given to rapier.
+    fn link_mass_properties(&self, li: usize) -> (f64, Vector3<f64>, Matrix3<f64>) {
+        match &self.model.links[li].inertial {
+            Some(i) if i.mass > 0.0 => {
+                let r = i.x_li.rotation.to_rotation_matrix();
+                let inertia_l = r.matrix() * i.inertia * r.matrix().transpose();
+                (i.mass, i.x_li.translation.vector, inertia_l)
+            }
+            _ => {
+                let m = self.options.min_link_mass;
+                (m, Vector3::zeros(), Matrix3::identity() * (0.4 * m * 1e-4))
+            }
+        }
     }
 
     /// Advances the hand by `h` seconds (see the module docs for the
@@ -568,7 +649,8 @@ impl HandSim {
                 });
             }
         }
-        // Targets and set-points (velocity limited).
+        // Targets and set-points (velocity and acceleration limited).
+        let omega_servo = 2.0 * std::f64::consts::PI * self.options.servo_bandwidth;
         for ji in 0..nj {
             let Some(s) = self.servos[ji].as_mut() else {
                 continue;
@@ -587,16 +669,58 @@ impl HandSim {
                 .map(|l| l.velocity)
                 .filter(|v| *v > 0.0)
                 .unwrap_or(f64::INFINITY);
-            let step = (s.target - s.setpoint).clamp(-vmax * h, vmax * h);
+            // Trapezoidal profile: rate ≤ vmax, acceleration ≤ vmax ω (full
+            // speed within 1/ω of the servo), braking to land on the target.
+            let amax = vmax * omega_servo;
+            let d = s.target - s.setpoint;
+            let v_des = d.signum() * vmax.min((2.0 * amax * d.abs()).sqrt());
+            let rate = v_des.clamp(s.setpoint_rate - amax * h, s.setpoint_rate + amax * h);
+            let mut step = rate * h;
+            if step.abs() >= d.abs() || !step.is_finite() {
+                step = d;
+            }
+            s.setpoint_start = s.setpoint;
+            s.rate_start = s.setpoint_rate;
             s.setpoint += step;
+            s.setpoint_accel = (step / h - s.setpoint_rate) / h;
             s.setpoint_rate = step / h;
         }
+        for (li, w) in inputs.external_wrenches.iter().enumerate() {
+            if !(w.force.iter().chain(w.torque.iter()).all(|x| x.is_finite())) {
+                return Err(HandError::BadInput {
+                    what: format!(
+                        "external wrench on link `{}` is not finite",
+                        self.model.links[li].name
+                    ),
+                });
+            }
+        }
+        let base_prev = self.base_pose;
         if let Some(b) = inputs.base_pose {
+            if !(b.translation.vector.iter().all(|x| x.is_finite())
+                && b.rotation.coords.iter().all(|x| x.is_finite()))
+            {
+                return Err(HandError::BadInput {
+                    what: "base pose is not finite".into(),
+                });
+            }
             self.base_pose = b;
         }
+        // Base twist over this step (backward difference) and its change.
+        let v_b = (self.base_pose.translation.vector - base_prev.translation.vector) / h;
+        let w_b = (self.base_pose.rotation * base_prev.rotation.inverse()).scaled_axis() / h;
+        let (v_prev, w_prev) = self.base_twist;
+        let base = BaseKinematics {
+            x_prev: base_prev,
+            v: v_b,
+            omega: w_b,
+            a: (v_b - v_prev) / h,
+            alpha: (w_b - w_prev) / h,
+        };
+        self.base_twist = (v_b, w_b);
         match self.options.mode {
             SimMode::Kinematic => self.step_kinematic(h, inputs),
-            SimMode::Dynamic => self.step_dynamic(h, inputs),
+            SimMode::Dynamic => self.step_dynamic(h, inputs, &base),
         }
         self.t += h;
         self.state.t = self.t;
@@ -683,13 +807,20 @@ impl HandSim {
         self.state.link_poses = poses;
     }
 
-    fn step_dynamic(&mut self, h: f64, inputs: &HandInputs) {
+    fn step_dynamic(&mut self, h: f64, inputs: &HandInputs, base: &BaseKinematics) {
         let omega_opt = 2.0 * std::f64::consts::PI * self.options.servo_bandwidth;
         let omega = omega_opt.min(0.5 / h);
         let zeta = self.options.servo_damping_ratio;
+        // drive damping per unit apparent inertia (1/s)
+        let b_drive = 2.0 * self.options.drive_damping_ratio * omega_opt;
         let nj = self.model.joints.len();
+        let nl = self.model.links.len();
         let limits: Vec<f64> = (0..nj).map(|ji| self.effort_limit(ji, inputs)).collect();
-        let x_wl = self.state.link_poses.clone();
+        // The links at the start of the step, carried with the base to its
+        // new pose (rapier reads the fixed root's pose when the step starts).
+        let carry = self.base_pose * base.x_prev.inverse();
+        let x_wl: Vec<Isometry3<f64>> = self.state.link_poses.iter().map(|x| carry * x).collect();
+        let p_wb = self.base_pose.translation.vector;
         // Implicit contact stiffness projected on each joint (diagonal).
         let mut k_q = vec![0.0; nj];
         if !inputs.contact_stiffness.is_empty() {
@@ -715,6 +846,28 @@ impl HandSim {
         let q_now = self.state.joint_positions.clone();
         let qd_now = self.state.joint_velocities.clone();
         let mut efforts = vec![0.0; nj];
+        // Servo efforts.
+        for ji in 0..nj {
+            let Some(s) = self.servos[ji].as_mut() else {
+                continue;
+            };
+            let m = s.inertia.max(1e-9);
+            let kp = m * omega * omega;
+            let kd = 2.0 * zeta * m * omega;
+            let ki = kp * omega / 10.0;
+            // errors at the start of the step; feed-forward of the change
+            // of the set-point's rate over the step and of the drive damping
+            let e = s.setpoint_start - q_now[ji];
+            let ff = m * s.setpoint_accel + b_drive * m * s.setpoint_rate;
+            let raw = kp * e + kd * (s.rate_start - qd_now[ji]) + ki * s.integral + ff;
+            let lim = limits[ji];
+            let tau = raw.clamp(-lim, lim);
+            if raw.abs() < lim {
+                s.integral += e * h;
+            }
+            efforts[ji] = tau;
+        }
+        let model = &self.model;
         let rapier = self.rapier.as_mut().expect("dynamic mode has rapier");
         let w = &mut rapier.world;
         w.integration_parameters.dt = h;
@@ -725,25 +878,6 @@ impl HandSim {
                 rb.reset_torques(false);
             }
         }
-        // Servo efforts.
-        for ji in 0..nj {
-            let Some(s) = self.servos[ji].as_mut() else {
-                continue;
-            };
-            let m = s.inertia.max(1e-9);
-            let kp = m * omega * omega;
-            let kd = 2.0 * zeta * m * omega;
-            let ki = kp * omega / 10.0;
-            let e = s.setpoint - q_now[ji];
-            let raw = kp * e + kd * (s.setpoint_rate - qd_now[ji]) + ki * s.integral;
-            let lim = limits[ji];
-            let tau = raw.clamp(-lim, lim);
-            if raw.abs() < lim {
-                s.integral += e * h;
-            }
-            efforts[ji] = tau;
-        }
-        let model = &self.model;
         for ji in 0..nj {
             let tau = efforts[ji];
             if tau == 0.0 {
@@ -776,7 +910,7 @@ impl HandSim {
         // External wrenches (about link origins).
         for (li, wr) in inputs.external_wrenches.iter().enumerate() {
             if li == model.root {
-                continue; // the base is kinematic: its wrench goes nowhere
+                continue; // the base is scripted: its wrench goes nowhere
             }
             if let Some(rb) = w.bodies.get_mut(rapier.bodies[li]) {
                 let p = rv(&x_wl[li].translation.vector);
@@ -784,9 +918,37 @@ impl HandSim {
                 rb.add_torque(rv(&wr.torque), true);
             }
         }
+        // Inertial forces of the base's motion (rapier integrates in the
+        // base frame, which it takes for an inertial one).
+        if base.a != Vector3::zeros()
+            || base.alpha != Vector3::zeros()
+            || base.omega != Vector3::zeros()
+        {
+            for li in 0..nl {
+                if li == model.root {
+                    continue;
+                }
+                let (m, com_l, i_l) = rapier.mass_props[li];
+                let Some(rb) = w.bodies.get_mut(rapier.bodies[li]) else {
+                    continue;
+                };
+                let c = x_wl[li] * Point3::from(com_l);
+                let r = c.coords - p_wb;
+                let v_rel = v3(rb.linvel());
+                let f = -m
+                    * (base.a
+                        + base.alpha.cross(&r)
+                        + base.omega.cross(&base.omega.cross(&r))
+                        + 2.0 * base.omega.cross(&v_rel));
+                let rot = x_wl[li].rotation.to_rotation_matrix();
+                let i_w = rot.matrix() * i_l * rot.matrix().transpose();
+                rb.add_force_at_point(rv(&f), rv(&c.coords), true);
+                rb.add_torque(rv(&(-(i_w * base.alpha))), true);
+            }
+        }
         // Base.
         if let Some(rb) = w.bodies.get_mut(rapier.bodies[model.root]) {
-            rb.set_next_kinematic_position(to_pose(&self.base_pose));
+            rb.set_position(to_pose(&self.base_pose), true);
         }
         // Joint springs for the implicit contact stiffness.
         for ji in 0..nj {
@@ -824,15 +986,24 @@ impl HandSim {
                 }
             }
         }
-        let nl = model.links.len();
         let mut poses = Vec::with_capacity(nl);
         let mut lin = Vec::with_capacity(nl);
         let mut ang = Vec::with_capacity(nl);
         for li in 0..nl {
             let rb = &w.bodies[rapier.bodies[li]];
-            let x = from_pose(rb.position());
-            lin.push(v3(rb.velocity_at_point(rv(&x.translation.vector))));
-            ang.push(v3(rb.angvel()));
+            let x = if li == model.root {
+                self.base_pose
+            } else {
+                from_pose(rb.position())
+            };
+            let p = x.translation.vector;
+            let (v_rel, w_rel) = if li == model.root {
+                (Vector3::zeros(), Vector3::zeros())
+            } else {
+                (v3(rb.velocity_at_point(rv(&p))), v3(rb.angvel()))
+            };
+            lin.push(v_rel + base.v + base.omega.cross(&(p - p_wb)));
+            ang.push(w_rel + base.omega);
             poses.push(x);
         }
         self.q.clone_from(&q);
