@@ -415,3 +415,147 @@ fn base_motion_carries_every_link() {
         let _ = worst;
     }
 }
+
+/// Generalized forces of constant world wrenches (about link origins) and
+/// of the links' weights on the actuated joints, by virtual work:
+/// `Q_j = Σ_L f_L · ∂p_L/∂q_j + t_L · ∂θ_L/∂q_j + m_L g · ∂c_L/∂q_j`, the
+/// derivatives by central differences of the URDF forward kinematics (the
+/// mimic joints follow their leader inside `joint_positions`). Independent
+/// of the simulator's Jacobian code.
+fn virtual_work(
+    m: &HandModel,
+    x_wb: &Isometry3<f64>,
+    q_named: &[(String, f64)],
+    w: &[Wrench],
+    g: &Vector3<f64>,
+) -> Vec<(usize, f64)> {
+    let eps = 1e-6;
+    let poses = |named: &[(String, f64)]| {
+        let (q, clamped) = m.joint_positions(named).unwrap();
+        assert!(clamped.is_empty(), "keep away from the limits");
+        m.forward_kinematics(&q)
+            .into_iter()
+            .map(|x| x_wb * x)
+            .collect::<Vec<_>>()
+    };
+    let mut out = Vec::new();
+    for (k, (name, v)) in q_named.iter().enumerate() {
+        let mut plus = q_named.to_vec();
+        let mut minus = q_named.to_vec();
+        plus[k].1 = v + eps;
+        minus[k].1 = v - eps;
+        let (xp, xm) = (poses(&plus), poses(&minus));
+        let mut qj = 0.0;
+        for li in 0..m.links.len() {
+            let dp = (xp[li].translation.vector - xm[li].translation.vector) / (2.0 * eps);
+            let dth = (xp[li].rotation * xm[li].rotation.inverse()).scaled_axis() / (2.0 * eps);
+            qj += w[li].force.dot(&dp) + w[li].torque.dot(&dth);
+            if let Some(i) = &m.links[li].inertial {
+                let c = |x: &Isometry3<f64>| (x * i.x_li).translation.vector;
+                let dc = (c(&xp[li]) - c(&xm[li])) / (2.0 * eps);
+                qj += i.mass * g.dot(&dc);
+            }
+        }
+        out.push((m.joint_index(name).unwrap(), qj));
+    }
+    out
+}
+
+/// Wrenches of a few newtons and centinewton-metres on every link but the
+/// base, different on each.
+fn some_wrenches(m: &HandModel, scale: f64) -> Vec<Wrench> {
+    (0..m.links.len())
+        .map(|li| {
+            if li == m.root {
+                return Wrench::default();
+            }
+            let t = li as f64;
+            Wrench {
+                force: scale * Vector3::new((1.3 * t).sin(), (0.7 * t + 1.0).cos(), 0.5 - (0.9 * t).sin()),
+                torque: 0.01 * scale * Vector3::new((2.1 * t).cos(), (1.1 * t).sin(), 0.3),
+            }
+        })
+        .collect()
+}
+
+/// Kinematic mode: the efforts are the generalized forces the joints must
+/// supply, `τ = −Jᵀ w` (weights included); dynamic mode, once at rest: the
+/// servos hold the same loads. Both shipped hands, a tilted base.
+#[test]
+fn efforts_at_rest_are_the_static_generalized_forces() {
+    let x_wb = Isometry3::from_parts(
+        Translation3::new(0.05, -0.02, 0.4),
+        UnitQuaternion::from_euler_angles(0.3, -0.5, 0.8),
+    );
+    let g = Vector3::new(0.0, 0.0, -9.81);
+    let cases: Vec<(&str, Vec<(&str, f64)>, f64)> = vec![
+        (
+            "three_finger_hand.urdf",
+            vec![
+                ("left_proximal_joint", 0.6),
+                ("left_distal_joint", 0.4),
+                ("middle_proximal_joint", -0.2),
+                ("middle_distal_joint", 0.3),
+                ("right_proximal_joint", 0.9),
+                ("right_distal_joint", 0.7),
+            ],
+            0.5,
+        ),
+        ("parallel_gripper.urdf", vec![("left_finger_joint", 0.025)], 10.0),
+    ];
+    for (file, targets, scale) in cases {
+        let m = shipped(file);
+        let w = some_wrenches(&m, scale);
+        let named: Vec<(String, f64)> = targets.iter().map(|(n, v)| (n.to_string(), *v)).collect();
+        let q_exp = virtual_work(&m, &x_wb, &named, &w, &g);
+        let (q0, _) = m.joint_positions(&named).unwrap();
+        for mode in [SimMode::Kinematic, SimMode::Dynamic] {
+            let mut s = HandSim::new(
+                m.clone(),
+                HandSimOptions {
+                    mode,
+                    gravity: g,
+                    initial_positions: Some(q0.clone()),
+                    initial_base_pose: x_wb,
+                    ..Default::default()
+                },
+            )
+            .unwrap();
+            let mut inputs = s.targets_by_name(&targets).unwrap();
+            inputs.external_wrenches = w.clone();
+            for _ in 0..3000 {
+                s.step(H, &inputs).unwrap();
+            }
+            let st = s.state();
+            for &(j, qj) in &q_exp {
+                let tau = st.joint_efforts[j];
+                let tol = match mode {
+                    SimMode::Kinematic => 1e-7 * qj.abs().max(1e-3),
+                    // at rest: the servo's integral holds the load
+                    SimMode::Dynamic => 1e-5 * qj.abs().max(1e-2),
+                };
+                assert!(
+                    (tau + qj).abs() < tol,
+                    "{file} {mode:?} {}: τ = {tau}, −Q = {}",
+                    m.joints[j].name,
+                    -qj
+                );
+                assert!(
+                    (st.joint_positions[j] - q0[j]).abs() < 1e-4,
+                    "{file} {mode:?} {} at {} vs {}",
+                    m.joints[j].name,
+                    st.joint_positions[j],
+                    q0[j]
+                );
+            }
+            // the mimic joints follow exactly, their efforts are 0
+            for (j, joint) in m.joints.iter().enumerate() {
+                if let Some(mm) = joint.mimic {
+                    let want = mm.multiplier * st.joint_positions[mm.leader] + mm.offset;
+                    assert!((st.joint_positions[j] - want).abs() < 1e-9);
+                    assert_eq!(st.joint_efforts[j], 0.0);
+                }
+            }
+        }
+    }
+}

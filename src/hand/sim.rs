@@ -3,33 +3,75 @@
 //!
 //! # The multibody
 //! Every URDF link is a rapier rigid body with the URDF mass and inertia
-//! (links without `<inertial>` get [`HandSimOptions::min_link_mass`]); the
-//! root link is kinematic and follows [`HandInputs::base_pose`] (the
-//! scripted base: lift, carry); every joint is a reduced-coordinate
-//! `MultibodyJointSet` joint (fixed, revolute about the URDF axis,
-//! continuous = revolute without limits, prismatic along the axis) with
-//! the URDF position limits; a `<mimic>` joint is coupled to its leader by
-//! rapier's `MultibodyDofCoupling` (`q = multiplier · q_leader + offset`, an
-//! exact velocity-level equality) and gets no limits of its own. The hand
-//! has no rapier colliders: contact is the FE world's business.
+//! (links without `<inertial>` get [`HandSimOptions::min_link_mass`]);
+//! every joint is a reduced-coordinate `MultibodyJointSet` joint, inserted
+//! parent before child (fixed, revolute about the URDF axis, continuous =
+//! revolute without limits, prismatic along the axis) with the URDF
+//! position limits and damping; a `<mimic>` joint is coupled to its leader
+//! by rapier's `MultibodyDofCoupling` (`q = multiplier · q_leader +
+//! offset`, a velocity-level equality with position-drift correction; it
+//! holds to rounding, 1e-9 m or better in the tests) and gets no limits of
+//! its own. The hand has no rapier colliders: contact is the FE world's
+//! business.
+//!
+//! The root link is a rapier *fixed* body that is moved to
+//! [`HandInputs::base_pose`] (the scripted base: lift, carry) at the start
+//! of each step; the links move with it and rapier integrates the joints
+//! in the base frame. Two facts of rapier 0.36 decide this: a multibody's
+//! root velocity is always zeroed (`Multibody::update_velocities`), so a
+//! moving root adds no inertial effect by itself; and a *kinematic* root
+//! that sits in the active island makes the solver list the multibody
+//! twice (`staged_island_solver/helpers.rs`: once for link 0, once for
+//! link 1 of a non-dynamic root), which integrates every joint twice per
+//! step (`Δq = 2 v h`: the finger overshoots, the servo chatters and
+//! diverges). The base frame is not inertial: the step adds to every link
+//! the inertial forces `−m (a_B + α_B × r + ω_B × (ω_B × r) + 2 ω_B × v_rel)`
+//! at its centre of mass (`r` from the base origin) and the torque
+//! `−I α_B`, with the base twist and its rate from finite differences of
+//! the scripted poses (the gyroscopic torques that involve the base's spin
+//! `ω_B` are left out: second order in the slow scripted rotations).
+//! Reported link velocities are world ones: the base's plus rapier's
+//! relative ones.
+//!
+//! # Integration
+//! One rapier step per call with `num_solver_iterations = 1` (rapier's
+//! substeps): semi-implicit Euler, `v⁺ = v + h M⁻¹ (τ + Jᵀ w + …)`,
+//! `q⁺ = q + h v⁺`, with the joint damping and springs implicit (rapier adds
+//! `h d + h² k` to the mass matrix diagonal) and 4 PGS iterations for the
+//! limits and mimic couplings. rapier's mass properties are only set up by
+//! a step, so the constructor runs one step of length 0 before reading
+//! `dof_inverse_inertia` (before it, rapier's mass matrix is 1 on every dof).
 //!
 //! # The servos
 //! Each actuated joint (not fixed, not mimic) has a position servo like a
-//! ros2_control PID on an effort interface: the set-point `s` moves towards
-//! the target no faster than the URDF velocity limit, and
+//! ros2_control PID on an effort interface. The set-point `s` follows a
+//! trapezoidal profile to the target: rate ≤ the URDF velocity limit
+//! `v_max`, acceleration ≤ `v_max ω`, braking to land on the target. With
+//! `s, ṡ` the set-point at the start of the step and `s̈` the change of
+//! its rate over the step,
 //!
-//! `τ = clamp(k_p (s − q) + k_d (ṡ − q̇) + k_i ∫(s − q) dt, ±τ_max)`,
+//! `τ = clamp(k_p (s − q) + k_d (ṡ − q̇) + k_i ∫(s − q) dt + m s̈ + b ṡ⁺, ±τ_max)`,
 //!
 //! `k_p = m ω²`, `k_d = 2 ζ m ω`, `k_i = k_p ω / 10`, with `m` the joint's
-//! apparent inertia (rapier's `dof_inverse_inertia`, with the geared
-//! mimics added), `ω = 2π` [`HandSimOptions::servo_bandwidth`] (lowered to
-//! `0.5 / h` for long steps) and `ζ` [`HandSimOptions::servo_damping_ratio`].
-//! The integral only runs while the servo is not saturated (anti-windup).
-//! `τ_max` is the URDF effort or [`HandInputs::max_effort`]. `τ` is applied
-//! as equal and opposite forces (prismatic) or torques (revolute) on the
-//! child and parent links, so it is exactly the effort reported in
-//! [`HandState::joint_efforts`]; a mimic joint is passive (its load reaches
-//! the leader's servo through the coupling), its effort is reported as 0.
+//! apparent inertia (`1 / diag(M⁻¹)` from rapier's `dof_inverse_inertia`,
+//! with the geared mimics added), `ω = 2π`
+//! [`HandSimOptions::servo_bandwidth`] (lowered to `0.5 / h` for long
+//! steps), `ζ` [`HandSimOptions::servo_damping_ratio`], `b` the drive
+//! damping below and `ṡ⁺` the set-point rate over the step (the last two
+//! terms are the feed-forward that makes an unloaded finger track the
+//! profile exactly). The integral only runs while the servo is not
+//! saturated (anti-windup). `τ_max` is the URDF effort or
+//! [`HandInputs::max_effort`]. `τ` is applied as equal and opposite forces
+//! (prismatic) or torques (revolute) on the child and parent links, so it
+//! is exactly the effort reported in [`HandState::joint_efforts`]; a mimic
+//! joint is passive (its load reaches the leader's servo through the
+//! coupling), its effort is reported as 0. Each dof also has a viscous
+//! transmission damping `b = 2 ζ_d m ω` ([`HandSimOptions::drive_damping_ratio`],
+//! default 0.1) on top of the URDF damping: a servo saturated against an
+//! elastic contact supplies a constant force and no damping, and without
+//! the transmission's the stalled finger would ring at `sqrt(k/m)`
+//! forever. It vanishes at rest, so a stalled finger presses with exactly
+//! `τ_max`.
 //!
 //! # Coupling with the FE object (staggered)
 //! One coupled step of length `h`, world time `t → t + h`:
@@ -42,23 +84,24 @@
 //!    [`HandInputs::contact_stiffness`] of the next rapier step
 //!    `t → t + h`, whose poses go to the next FE step.
 //!
-//! The force lags the motion by one step. A finger of mass `m` on a contact
-//! of stiffness `k` then oscillates at `ω_c = sqrt(k/m)` and the lag feeds
-//! energy into it once `ω_c h` is no longer small: a 60 g finger on a
-//! 10⁶ N/m contact at h = 1 ms chatters and flies off. The remedy is the
-//! stiffness estimate: projected on each joint, `k_q = Σ_L J_Lᵀ K_L J_L`
-//! (`J_L` the velocity of link L's origin per unit joint rate), it becomes a
-//! rapier joint spring of stiffness `k_q` whose rest is the joint's value at
-//! the start of the step. rapier integrates joint springs implicitly, so
-//! the step sees `f(q_{n+1}) ≈ f_n − k_q (q_{n+1} − q_n)`: a linearly
-//! implicit coupling, stable for any `k` (tested for 10⁶ N/m at 1 ms, where
-//! the lagged force alone diverges). With `K = 0` the scheme is the plain
-//! staggered one, fine while `h sqrt(k/m) ≲ 0.3`.
+//! The contact force is thus evaluated at the configuration at the start
+//! of the step, as in symplectic Euler: a finger of apparent mass `m` on an
+//! elastic contact of stiffness `k` is stable while `ω_c h < 2`,
+//! `ω_c = sqrt(k/m)` (tested: 2·10⁴ N/m on a 50 g finger at h = 1 ms,
+//! `ω_c h = 0.63`, settles to < 1 µm peak to peak), and flies off beyond
+//! (10⁶ N/m: `ω_c h = 4.5`). The remedy is the stiffness estimate:
+//! projected on each joint, `k_q = Σ_L J_Lᵀ K_L J_L` (`J_L` the velocity
+//! of link L's origin per unit joint rate), it becomes a rapier joint
+//! spring of stiffness `k_q` whose rest is the joint's value at the start
+//! of the step. rapier integrates joint springs implicitly, so the step
+//! sees `f(q_{n+1}) ≈ f_n − k_q (q_{n+1} − q_n)`: a linearly implicit
+//! coupling, stable for any `k` (tested for 10⁶ N/m at 1 ms: settles to
+//! < 0.1 µm peak to peak where the plain scheme diverges).
 //!
 //! # Kinematic mode
 //! [`SimMode::Kinematic`]: ideal position control, no rapier. Each joint's
-//! set-point moves to its target at no more than its velocity limit and the
-//! joint is there; links are posed by forward kinematics on the base pose;
+//! set-point follows the same profile to its target and the joint is
+//! there; links are posed by forward kinematics on the base pose;
 //! velocities are finite differences over the step. Efforts are the
 //! generalized forces the joints must supply to hold the external wrenches
 //! and the links' weights, `τ_j = −Σ_{L below j} J_Lᵀ w_L` (mimic loads
