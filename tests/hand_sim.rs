@@ -471,7 +471,12 @@ fn some_wrenches(m: &HandModel, scale: f64) -> Vec<Wrench> {
             }
             let t = li as f64;
             Wrench {
-                force: scale * Vector3::new((1.3 * t).sin(), (0.7 * t + 1.0).cos(), 0.5 - (0.9 * t).sin()),
+                force: scale
+                    * Vector3::new(
+                        (1.3 * t).sin(),
+                        (0.7 * t + 1.0).cos(),
+                        0.5 - (0.9 * t).sin(),
+                    ),
                 torque: 0.01 * scale * Vector3::new((2.1 * t).cos(), (1.1 * t).sin(), 0.3),
             }
         })
@@ -501,7 +506,11 @@ fn efforts_at_rest_are_the_static_generalized_forces() {
             ],
             0.5,
         ),
-        ("parallel_gripper.urdf", vec![("left_finger_joint", 0.025)], 10.0),
+        (
+            "parallel_gripper.urdf",
+            vec![("left_finger_joint", 0.025)],
+            10.0,
+        ),
     ];
     for (file, targets, scale) in cases {
         let m = shipped(file);

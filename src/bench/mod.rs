@@ -6,6 +6,7 @@
 pub mod contact;
 pub mod estimate;
 pub mod fem3d;
+pub mod hand;
 pub mod rapier;
 pub mod trial2d;
 

@@ -44,6 +44,9 @@ pub struct BenchArgs {
     /// Skip the contact-scene timings.
     #[arg(long)]
     no_contact: bool,
+    /// Skip the hand-dynamics timings (HandSim::step of the shipped hands).
+    #[arg(long)]
+    no_hand: bool,
     /// Also time the 3D sweets slab (12x4x18 cells, 5184 tetrahedra) with
     /// the Cauchy, co-rotational and Green strain (about 1.5 min).
     #[arg(long)]
@@ -61,6 +64,7 @@ pub struct BenchPlan {
     rapier_dt: Option<f64>,
     estimate: bool,
     contact: bool,
+    hand: bool,
 }
 
 impl BenchArgs {
@@ -92,6 +96,7 @@ impl BenchArgs {
             rapier_dt: self.rapier,
             estimate: !self.no_estimate,
             contact: !self.no_contact,
+            hand: !self.no_hand,
         })
     }
 }
@@ -109,6 +114,9 @@ pub fn run(plan: BenchPlan) -> Result<()> {
     }
     if plan.contact {
         bench::contact::run(&super::shipped_path("config/scenes"))?;
+    }
+    if plan.hand {
+        bench::hand::run(&super::shipped_path("urdf"))?;
     }
     Ok(())
 }

@@ -492,7 +492,7 @@ impl HandSim {
         world.integration_parameters.num_internal_pgs_iterations = 4;
         let x_rl = model.forward_kinematics(&vec![0.0; model.joints.len()]);
         let mut bodies = Vec::with_capacity(model.links.len());
-        for (li, link) in model.links.iter().enumerate() {
+        for li in 0..model.links.len() {
             let x_wl = self.base_pose * x_rl[li];
             // The root is a *fixed* body moved by `set_position` each step.
             // A kinematic root is integrated twice per step by rapier 0.36
