@@ -493,7 +493,9 @@ fn efforts_at_rest_are_the_static_generalized_forces() {
         UnitQuaternion::from_euler_angles(0.3, -0.5, 0.8),
     );
     let g = Vector3::new(0.0, 0.0, -9.81);
-    let cases: Vec<(&str, Vec<(&str, f64)>, f64)> = vec![
+    // (hand file, targets, wrench scale)
+    type Case<'a> = (&'a str, Vec<(&'a str, f64)>, f64);
+    let cases: Vec<Case> = vec![
         (
             "three_finger_hand.urdf",
             vec![
@@ -567,4 +569,74 @@ fn efforts_at_rest_are_the_static_generalized_forces() {
             }
         }
     }
+}
+
+#[test]
+fn option_defaults_are_the_documented_ones_and_bad_inputs_are_named() {
+    let o = HandSimOptions::default();
+    assert_eq!(o.mode, SimMode::Dynamic);
+    assert_eq!(o.gravity, Vector3::new(0.0, 0.0, -9.81));
+    assert_eq!(o.servo_bandwidth, 25.0);
+    assert_eq!(o.servo_damping_ratio, 1.0);
+    assert_eq!(o.drive_damping_ratio, 0.1);
+    assert_eq!(o.min_link_mass, 1e-3);
+    assert_eq!(o.initial_positions, None);
+    assert_eq!(o.initial_base_pose, Isometry3::identity());
+    o.validate().unwrap();
+    for (bad, field) in [
+        (
+            HandSimOptions {
+                servo_bandwidth: 0.0,
+                ..Default::default()
+            },
+            "servo_bandwidth",
+        ),
+        (
+            HandSimOptions {
+                drive_damping_ratio: -0.1,
+                ..Default::default()
+            },
+            "drive_damping_ratio",
+        ),
+        (
+            HandSimOptions {
+                min_link_mass: f64::NAN,
+                ..Default::default()
+            },
+            "min_link_mass",
+        ),
+        (
+            HandSimOptions {
+                initial_positions: Some(vec![0.0, 0.0]),
+                ..Default::default()
+            },
+            "initial_positions",
+        ),
+    ] {
+        let e = HandSim::new(one_finger(), bad).unwrap_err().to_string();
+        assert!(e.contains(field), "{e}");
+    }
+    let m = one_finger();
+    let mut s = sim(m.clone(), None, SimMode::Dynamic);
+    let hold = s.hold();
+    assert!(s
+        .step(0.0, &hold)
+        .unwrap_err()
+        .to_string()
+        .contains("step h"));
+    let mut inputs = s.hold();
+    inputs.external_wrenches = vec![Wrench::default(); 1];
+    let e = s.step(H, &inputs).unwrap_err().to_string();
+    assert!(e.contains("external_wrenches"), "{e}");
+    inputs.external_wrenches = push(&m, "finger", Vector3::new(f64::NAN, 0.0, 0.0));
+    let e = s.step(H, &inputs).unwrap_err().to_string();
+    assert!(e.contains("`finger`"), "{e}");
+    let e = s
+        .step(H, &s.targets_by_name(&[("slide", f64::INFINITY)]).unwrap())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("slide"), "{e}");
+    assert!(s.targets_by_name(&[("nope", 0.0)]).is_err());
+    // nothing of the bad steps was applied
+    assert_eq!(s.state().t, 0.0);
 }
