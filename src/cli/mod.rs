@@ -5,7 +5,9 @@
 //! subcommand; every choice is a clap [`ValueEnum`](clap::ValueEnum).
 
 mod bench;
+mod batch;
 mod estimate;
+mod grasp;
 mod materials;
 mod progress;
 mod scene;
@@ -45,6 +47,10 @@ enum Command {
     Scene(scene::SceneArgs),
     /// Run a strain-measure study (push-and-roll, displacement or force sweep; config/trials3d/).
     Study(study::StudyArgs),
+    /// Run a scripted grasp trial: a URDF hand grasps an FE object (config/grasp/).
+    Grasp(grasp::GraspArgs),
+    /// Run a grasp trial over the cartesian product of parameter values.
+    Batch(batch::BatchArgs),
     /// Print speed figures of the reference trials.
     Bench(bench::BenchArgs),
     /// Time the iceoryx2 command -> state latency (shared memory, 1 kHz stand-in loop).
@@ -61,6 +67,8 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Synth(a) => synth::run(a.resolve()?),
         Command::Scene(a) => scene::run(a),
         Command::Study(a) => study::run(a),
+        Command::Grasp(a) => grasp::run(a.resolve()?),
+        Command::Batch(a) => batch::run(a.resolve()?),
         Command::Bench(a) => bench::run(a.resolve()?),
         Command::ShmBench(a) => Ok(rheograsp::shm::bench::run_cli(&a)?),
     }

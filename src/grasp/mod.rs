@@ -28,3 +28,4 @@ pub use error::GraspError;
 pub use scene::{resolve_scene, GraspScene, ObjectModel};
 
 pub use sim::GraspSim;
+pub use script::{load_grasp_trial, run_grasp, GraspRun, GraspTrial};

@@ -99,6 +99,16 @@ pub struct GraspScene {
     pub table_mu: Option<f64>,
 }
 
+impl GraspScene {
+    /// The 2D object's plane (None in 3D).
+    pub fn object_plane(&self) -> Option<&SlicePlane> {
+        match &self.object {
+            ObjectModel::Planar { plane, .. } => Some(plane),
+            ObjectModel::Solid { .. } => None,
+        }
+    }
+}
+
 /// `Rz(yaw) Ry(pitch) Rx(roll)` at `xyz`.
 pub fn pose_xyz_rpy(xyz: [f64; 3], rpy: [f64; 3]) -> Isometry3<f64> {
     Isometry3::from_parts(
