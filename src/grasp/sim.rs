@@ -200,10 +200,10 @@ impl GraspSim {
                     .iter()
                     .map(|f| [f[0] as u32, f[1] as u32, f[2] as u32])
                     .collect();
-                ObjectWorld::Solid {
-                    world: Box::new(World::new(fe.clone(), false, Vec::new(), insts, settings)),
-                    triangles,
-                }
+                let mut world = Box::new(World::new(fe.clone(), false, Vec::new(), insts, settings));
+                // hundreds of contact dofs (the resting face): KKT, not superposition
+                world.set_superposition(false);
+                ObjectWorld::Solid { world, triangles }
             }
         };
         let mut joint_names = Vec::new();

@@ -290,6 +290,22 @@ where
         self
     }
 
+    /// Solves contact rows in the KKT system (`false`) instead of by
+    /// superposition of cached unit responses (`true`, the default where
+    /// the step is linear). Superposition costs one solve and one stored
+    /// state per contact dof, which is fast for tens of contacts; with
+    /// hundreds (a 3D object resting on a table) the KKT system, which
+    /// refactors only when the contact set changes, is faster and far
+    /// smaller.
+    pub fn set_superposition(&mut self, on: bool) {
+        if on {
+            self.choose_solution();
+        } else {
+            self.superpose = None;
+            self.cons_valid = false;
+        }
+    }
+
     fn choose_solution(&mut self) {
         let linear = self.model.options.strain.is_linear();
         self.superpose = (linear && matches!(self.integrator, Integrator::Implicit(_)))
