@@ -39,6 +39,7 @@ use super::surface::boundary_facets;
 use crate::contact::instrument::{Instrument, Path, ShapeKind, ShapeSpec};
 use crate::contact::instrument3d::{Instrument3, Path3, ShapeKind3, ShapeSpec3, Waypoint3};
 use crate::hand::{HandInputs, HandModel, HandSim, HandSimOptions, JointKind, SlicePlane, Wrench};
+use crate::contact::law::ContactLaw;
 use crate::world::{ContactSettings, StepInputs, World};
 use nalgebra::{Isometry3, Matrix3, Point2, Vector3};
 
@@ -250,20 +251,29 @@ impl GraspSim {
         Ok(sim)
     }
 
-    /// Friction laws per instrument (stick until the World has Coulomb).
+    /// The contact law of every instrument: μ of its link (or of the table).
     fn apply_friction(&mut self) -> Result<(), GraspError> {
-        let finite: Vec<String> = self
-            .scene
-            .finger_mu
-            .iter()
-            .filter(|(_, m)| m.is_some())
-            .map(|(l, _)| l.clone())
-            .chain(self.scene.table_mu.map(|_| "table".to_string()))
-            .collect();
-        if let Some(l) = finite.first() {
-            return Err(GraspError::Object(format!(
-                "friction of '{l}': Coulomb friction is not available in this build (the World's contact law is stick); use \"stick\""
-            )));
+        let law = |mu: Option<f64>| match mu {
+            Some(m) => ContactLaw::Coulomb { mu: m },
+            None => ContactLaw::Stick,
+        };
+        let mut laws = Vec::with_capacity(self.shapes.len() + 1);
+        for f in &self.shapes {
+            let name = &self.scene.hand.links[f.link].name;
+            let mu = self
+                .scene
+                .finger_mu
+                .iter()
+                .find(|(l, _)| l == name)
+                .and_then(|(_, m)| *m);
+            laws.push(law(mu));
+        }
+        laws.push(law(self.scene.table_mu));
+        for (i, l) in laws.into_iter().enumerate() {
+            match &mut self.object {
+                ObjectWorld::Planar { world, .. } => world.set_contact_law(i, l)?,
+                ObjectWorld::Solid { world, .. } => world.set_contact_law(i, l)?,
+            }
         }
         Ok(())
     }
