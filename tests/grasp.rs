@@ -462,3 +462,49 @@ fn batch_is_the_cartesian_product_and_shards_partition_it() {
     let e = load_sweep(&dir.join("bad.toml")).unwrap_err().to_string();
     assert!(e.contains("parameters.\"scene.dt\"[1]"), "{e}");
 }
+
+#[test]
+fn dynamic_closing_on_nothing_reaches_the_target() {
+    let trial = trial_with(
+        "effort-limited.toml",
+        &[(
+            "scene.object.position",
+            toml::Value::Array(vec![f(0.0), f(0.2), f(0.0)]),
+        )],
+    );
+    let mut sim = GraspSim::new(&trial.scene).unwrap();
+    sim.set_target(0, 0.005, Some(2.0)).unwrap();
+    for _ in 0..200 {
+        sim.step(trial.scene.dt).unwrap();
+    }
+    let q = sim.joint_positions();
+    assert!((q[0] - 0.005).abs() < 1e-4, "{q:?}");
+    assert!((q[1] - q[0]).abs() < 1e-6, "mimic follows: {q:?}");
+    assert!(sim.joint_velocities()[0].abs() < 1e-3);
+}
+
+#[test]
+fn dynamic_closing_on_the_object_stalls_at_the_effort_limit_without_chatter() {
+    let trial = trial_with("effort-limited.toml", &[]);
+    let run = run_grasp(&trial, &mut (), |_| {}).unwrap();
+    let il = run.contact_links.iter().position(|l| l == "left_finger").unwrap();
+    let ir = run.contact_links.iter().position(|l| l == "right_finger").unwrap();
+    // the leader's limit 2 N is a generalized force on q; the mimic gears
+    // the right finger 1:1, so each pad pushes 1 N
+    let hold: Vec<_> = run.samples.iter().filter(|s| s.t > 0.3 && s.t < 1.39).collect();
+    assert!(hold.len() > 50);
+    for s in &hold {
+        for i in [il, ir] {
+            let fy = s.link_forces[i][1].abs();
+            assert!((fy - 1.0).abs() < 0.05, "t = {}: pad force {fy} N", s.t);
+        }
+        // stalled: well short of the 10 mm target
+        assert!(s.joint_positions[0] > 0.015, "{:?}", s.joint_positions);
+    }
+    // no chatter: the finger creeps inwards monotonically (the object
+    // flows under the constant force) and the force stays flat
+    for w in hold.windows(2) {
+        assert!(w[1].joint_positions[0] <= w[0].joint_positions[0] + 1e-9);
+        assert!((w[1].grip_force - w[0].grip_force).abs() < 2e-3);
+    }
+}
