@@ -74,7 +74,11 @@ fn closing_on_nothing_reaches_the_target_with_zero_effort() {
     let q = sim.joint_positions();
     assert!((q[j] - 0.005).abs() < 1e-12, "{q:?}");
     assert!((q[mimic] - 0.005).abs() < 1e-12, "mimic follows: {q:?}");
-    assert_eq!(sim.joint_efforts()[j], 0.0, "no load along a horizontal axis");
+    assert_eq!(
+        sim.joint_efforts()[j],
+        0.0,
+        "no load along a horizontal axis"
+    );
     assert!(sim.link_wrenches().iter().all(|w| !w.2));
     assert!(sim.node_contact().iter().all(|c| !c));
 }
@@ -105,7 +109,13 @@ fn kinematic_grip_effort_and_newton_balance() {
         let f_prev = &prev.link_forces;
         let gen = -f_prev[il][1] + f_prev[ir][1];
         let rel = (s.joint_efforts[jl] + gen).abs() / gen.abs();
-        assert!(rel < 0.02, "t = {}: effort {} vs {}", s.t, s.joint_efforts[jl], -gen);
+        assert!(
+            rel < 0.02,
+            "t = {}: effort {} vs {}",
+            s.t,
+            s.joint_efforts[jl],
+            -gen
+        );
         // Newton for the object at a quasi-static hold
         let mut sum = nalgebra::Vector3::from(s.support_force);
         for lf in &s.link_forces {
@@ -213,8 +223,16 @@ fn residual_dent_matches_a_plain_world_along_the_hand_computed_pad_path() {
         "plain world {dent} m, grasp {} m",
         run.residual_dent
     );
-    let c = &run.contacts[run.contact_links.iter().position(|l| l == "left_finger").unwrap()];
-    assert!((peak - c.peak_force).abs() < 1e-6 * peak, "{peak} vs {}", c.peak_force);
+    let c = &run.contacts[run
+        .contact_links
+        .iter()
+        .position(|l| l == "left_finger")
+        .unwrap()];
+    assert!(
+        (peak - c.peak_force).abs() < 1e-6 * peak,
+        "{peak} vs {}",
+        c.peak_force
+    );
 }
 
 #[test]
@@ -250,16 +268,27 @@ fn lift_check(trial: &GraspTrial) -> (f64, f64, bool, f64) {
         .rfind(|s| s.t <= a + 1e-9)
         .unwrap()
         .grip_force;
-    (2.0 * mu * grip, run.object_mass * 9.81, run.held, run.max_slip)
+    (
+        2.0 * mu * grip,
+        run.object_mass * 9.81,
+        run.held,
+        run.max_slip,
+    )
 }
 
 #[test]
 fn lift_holds_above_the_coulomb_limit_and_slips_below_2d() {
     let (cap, weight, held, slip) = lift_check(&trial_with("lift-firm.toml", &[]));
-    assert!(cap > 1.5 * weight, "firm: 2 mu F = {cap} N, weight {weight} N");
+    assert!(
+        cap > 1.5 * weight,
+        "firm: 2 mu F = {cap} N, weight {weight} N"
+    );
     assert!(held && slip < 2e-3, "firm: held {held}, slip {slip} m");
     let (cap, weight, held, slip) = lift_check(&trial_with("lift-weak.toml", &[]));
-    assert!(cap < 0.7 * weight, "weak: 2 mu F = {cap} N, weight {weight} N");
+    assert!(
+        cap < 0.7 * weight,
+        "weak: 2 mu F = {cap} N, weight {weight} N"
+    );
     assert!(!held && slip > 0.01, "weak: held {held}, slip {slip} m");
 }
 
@@ -288,10 +317,16 @@ fn lift_holds_above_the_coulomb_limit_and_slips_below_3d() {
         )
     };
     let (cap, weight, held, slip) = lift_check(&solid(0.018));
-    assert!(cap > 1.5 * weight, "firm: 2 mu F = {cap} N, weight {weight} N");
+    assert!(
+        cap > 1.5 * weight,
+        "firm: 2 mu F = {cap} N, weight {weight} N"
+    );
     assert!(held && slip < 2e-3, "firm: held {held}, slip {slip} m");
     let (cap, weight, held, slip) = lift_check(&solid(0.0199));
-    assert!(cap < 0.7 * weight, "weak: 2 mu F = {cap} N, weight {weight} N");
+    assert!(
+        cap < 0.7 * weight,
+        "weak: 2 mu F = {cap} N, weight {weight} N"
+    );
     assert!(!held && slip > 0.01, "weak: held {held}, slip {slip} m");
 }
 
@@ -307,7 +342,10 @@ fn bad_trial_files_name_file_and_field() {
     let dir = tmp("bad");
     let good = std::fs::read_to_string(shipped("default.toml"))
         .unwrap()
-        .replace("../../urdf/", &format!("{}/urdf/", env!("CARGO_MANIFEST_DIR")));
+        .replace(
+            "../../urdf/",
+            &format!("{}/urdf/", env!("CARGO_MANIFEST_DIR")),
+        );
     let cases: Vec<(&str, String, &str)> = vec![
         ("dt", good.replace("dt = 0.005", "dt = -1.0"), "scene.dt"),
         (
@@ -337,25 +375,43 @@ fn bad_trial_files_name_file_and_field() {
         ),
         (
             "mu",
-            good.replace("top = 0.0                       # m", "top = 0.0\n[scene.friction]\nfingers = -0.2"),
+            good.replace(
+                "top = 0.0                       # m",
+                "top = 0.0\n[scene.friction]\nfingers = -0.2",
+            ),
             "scene.friction.fingers",
         ),
         (
             "effort",
-            good.replace("{ position = 0.017 }", "{ position = 0.017, max_effort = 0.0 }"),
+            good.replace(
+                "{ position = 0.017 }",
+                "{ position = 0.017, max_effort = 0.0 }",
+            ),
             "script[0].gripper.max_effort",
         ),
     ];
     for (name, text, want) in cases {
         let p = dir.join(format!("{name}.toml"));
         std::fs::write(&p, text).unwrap();
-        let out = rheograsp(&["grasp", p.to_str().unwrap(), "--out", dir.join("o").to_str().unwrap(), "--quiet"]);
+        let out = rheograsp(&[
+            "grasp",
+            p.to_str().unwrap(),
+            "--out",
+            dir.join("o").to_str().unwrap(),
+            "--quiet",
+        ]);
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(!out.status.success(), "{name}: should fail");
-        assert!(err.contains(p.to_str().unwrap()), "{name}: names the file: {err}");
+        assert!(
+            err.contains(p.to_str().unwrap()),
+            "{name}: names the file: {err}"
+        );
         assert!(err.contains(want), "{name}: names '{want}': {err}");
         assert!(!err.contains("panicked"), "{name}: {err}");
-        assert!(!dir.join("o").join("summary.json").exists(), "{name}: no output");
+        assert!(
+            !dir.join("o").join("summary.json").exists(),
+            "{name}: no output"
+        );
     }
 }
 
@@ -412,12 +468,17 @@ fn grasp_bag_reads_back() {
     }
     // the left finger's wrench, in its own frame (rotated by pi about x):
     // the world y component changes sign, the norm is kept
-    let il = run.contact_links.iter().position(|l| l == "left_finger").unwrap();
+    let il = run
+        .contact_links
+        .iter()
+        .position(|l| l == "left_finger")
+        .unwrap();
     for (w, s) in left.iter().zip(&run.samples) {
         let fw = s.link_forces[il];
         assert_eq!(w.header.frame_id, "left_finger");
         assert!((w.wrench.force.y + fw[1]).abs() <= 1e-12 * (1.0 + fw[1].abs()));
-        let n = (w.wrench.force.x.powi(2) + w.wrench.force.y.powi(2) + w.wrench.force.z.powi(2)).sqrt();
+        let n =
+            (w.wrench.force.x.powi(2) + w.wrench.force.y.powi(2) + w.wrench.force.z.powi(2)).sqrt();
         let nw = (fw[0].powi(2) + fw[1].powi(2) + fw[2].powi(2)).sqrt();
         assert!((n - nw).abs() <= 1e-12 * (1.0 + nw));
     }
@@ -428,7 +489,10 @@ fn batch_is_the_cartesian_product_and_shards_partition_it() {
     let dir = tmp("batch");
     let trial = std::fs::read_to_string(shipped("default.toml"))
         .unwrap()
-        .replace("../../urdf/", &format!("{}/urdf/", env!("CARGO_MANIFEST_DIR")))
+        .replace(
+            "../../urdf/",
+            &format!("{}/urdf/", env!("CARGO_MANIFEST_DIR")),
+        )
         .replace("duration = 1.0\n", "duration = 0.1\n")
         .replace("recovery = 1.0", "recovery = 0.0");
     std::fs::write(dir.join("t.toml"), trial).unwrap();
@@ -440,7 +504,10 @@ fn batch_is_the_cartesian_product_and_shards_partition_it() {
     let sweep = load_sweep(&dir.join("sweep.toml")).unwrap();
     assert_eq!(sweep.len(), 6);
     let all = run_sweep(&sweep, 2, (0, 1));
-    assert_eq!(all.iter().map(|r| r.index).collect::<Vec<_>>(), (0..6).collect::<Vec<_>>());
+    assert_eq!(
+        all.iter().map(|r| r.index).collect::<Vec<_>>(),
+        (0..6).collect::<Vec<_>>()
+    );
     let mut union: Vec<usize> = (0..3)
         .flat_map(|i| run_sweep(&sweep, 1, (i, 3)).into_iter().map(|r| r.index))
         .collect();
@@ -451,7 +518,10 @@ fn batch_is_the_cartesian_product_and_shards_partition_it() {
     for m in 0..2 {
         let g: Vec<f64> = all[3 * m..3 * m + 3].iter().map(grip).collect();
         assert!(g[0] < g[1] && g[1] < g[2], "{g:?}");
-        assert_eq!(all[3 * m].values[0].as_str(), Some(["sweets-1-dual", "sweets-3-dual"][m]));
+        assert_eq!(
+            all[3 * m].values[0].as_str(),
+            Some(["sweets-1-dual", "sweets-3-dual"][m])
+        );
     }
     // a bad value is an error naming it
     std::fs::write(
@@ -487,11 +557,23 @@ fn dynamic_closing_on_nothing_reaches_the_target() {
 fn dynamic_closing_on_the_object_stalls_at_the_effort_limit_without_chatter() {
     let trial = trial_with("effort-limited.toml", &[]);
     let run = run_grasp(&trial, &mut (), |_| {}).unwrap();
-    let il = run.contact_links.iter().position(|l| l == "left_finger").unwrap();
-    let ir = run.contact_links.iter().position(|l| l == "right_finger").unwrap();
+    let il = run
+        .contact_links
+        .iter()
+        .position(|l| l == "left_finger")
+        .unwrap();
+    let ir = run
+        .contact_links
+        .iter()
+        .position(|l| l == "right_finger")
+        .unwrap();
     // the leader's limit 2 N is a generalized force on q; the mimic gears
     // the right finger 1:1, so each pad pushes 1 N
-    let hold: Vec<_> = run.samples.iter().filter(|s| s.t > 0.3 && s.t < 1.39).collect();
+    let hold: Vec<_> = run
+        .samples
+        .iter()
+        .filter(|s| s.t > 0.3 && s.t < 1.39)
+        .collect();
     assert!(hold.len() > 50);
     for s in &hold {
         for i in [il, ir] {

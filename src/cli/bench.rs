@@ -48,6 +48,10 @@ pub struct BenchArgs {
     /// the Cauchy, co-rotational and Green strain (about 1.5 min).
     #[arg(long)]
     fem3d: bool,
+    /// Also time the grasp trials config/grasp/default.toml (2D, median of
+    /// 5) and default-3d.toml (3D, 5400 tetrahedra, one run, about 5 s).
+    #[arg(long)]
+    grasp: bool,
     /// Also time rapier's FEM soft body on the same 3D slab and scene
     /// (build with `--features rapier-compare`); value = its step (s).
     #[arg(long)]
@@ -58,6 +62,7 @@ pub struct BenchArgs {
 pub struct BenchPlan {
     trial: bench::TrialSweep,
     fem3d: bool,
+    grasp: bool,
     rapier_dt: Option<f64>,
     estimate: bool,
     contact: bool,
@@ -89,6 +94,7 @@ impl BenchArgs {
                 repeat: self.repeat as usize,
             },
             fem3d: self.fem3d,
+            grasp: self.grasp,
             rapier_dt: self.rapier,
             estimate: !self.no_estimate,
             contact: !self.no_contact,
@@ -100,6 +106,26 @@ pub fn run(plan: BenchPlan) -> Result<()> {
     bench::trial2d::run(&plan.trial)?;
     if plan.fem3d {
         bench::fem3d::run()?;
+    }
+    if plan.grasp {
+        println!("grasp trials (kinematic hand, one thread):");
+        for (file, repeat) in [
+            ("config/grasp/default.toml", 5),
+            ("config/grasp/default-3d.toml", 1),
+        ] {
+            let t = rheograsp::grasp::bench::time_grasp_trial(&super::shipped_path(file), repeat)?;
+            println!(
+                "  {:<12} {}D {:>5} nodes {:>5} elements {:>5} steps: {:.2} s simulated in {:.3} s = {:.1}x real time",
+                t.name,
+                t.dimension,
+                t.nodes,
+                t.elements,
+                t.steps,
+                t.duration,
+                t.wall_time,
+                t.real_time_factor()
+            );
+        }
     }
     if let Some(dt) = plan.rapier_dt {
         bench::rapier::run(dt)?;

@@ -14,6 +14,7 @@
 //! * [`batch`] — cartesian sweeps over a trial.
 
 pub mod batch;
+pub mod bench;
 pub mod config;
 pub mod error;
 pub mod fingers;
@@ -27,5 +28,5 @@ pub use config::GraspTrialConfig;
 pub use error::GraspError;
 pub use scene::{resolve_scene, GraspScene, ObjectModel};
 
-pub use sim::GraspSim;
 pub use script::{load_grasp_trial, run_grasp, GraspRun, GraspTrial};
+pub use sim::GraspSim;
