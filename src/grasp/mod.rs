@@ -11,7 +11,12 @@
 //! * [`surface`] — surface facets, rigid-motion removal, dents;
 //! * [`script`] — the timed script and the trial run with its metrics;
 //! * [`output`] — summary.json, CSV, plots, shapes, the ROS 2 bag;
-//! * [`batch`] — cartesian sweeps over a trial.
+//! * [`batch`] — cartesian sweeps over a trial;
+//! * [`bench`] — real-time factors of trials.
+
+// GraspError carries file names and the world's and hand's errors by value;
+// it is built only on the (cold) error path.
+#![allow(clippy::result_large_err)]
 
 pub mod batch;
 pub mod bench;
