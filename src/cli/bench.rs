@@ -44,6 +44,9 @@ pub struct BenchArgs {
     /// Skip the contact-scene timings.
     #[arg(long)]
     no_contact: bool,
+    /// Skip the hand-dynamics timings (HandSim::step of the shipped hands).
+    #[arg(long)]
+    no_hand: bool,
     /// Also time the 3D sweets slab (12x4x18 cells, 5184 tetrahedra) with
     /// the Cauchy, co-rotational and Green strain (about 1.5 min).
     #[arg(long)]
@@ -66,6 +69,7 @@ pub struct BenchPlan {
     rapier_dt: Option<f64>,
     estimate: bool,
     contact: bool,
+    hand: bool,
 }
 
 impl BenchArgs {
@@ -98,6 +102,7 @@ impl BenchArgs {
             rapier_dt: self.rapier,
             estimate: !self.no_estimate,
             contact: !self.no_contact,
+            hand: !self.no_hand,
         })
     }
 }
@@ -135,6 +140,9 @@ pub fn run(plan: BenchPlan) -> Result<()> {
     }
     if plan.contact {
         bench::contact::run(&super::shipped_path("config/scenes"))?;
+    }
+    if plan.hand {
+        bench::hand::run(&super::shipped_path("urdf"))?;
     }
     Ok(())
 }
