@@ -194,7 +194,9 @@ fn residual_dent_matches_a_plain_world_along_the_hand_computed_pad_path() {
     let mut touched = vec![false; world.model().mesh.n_nodes()];
     let table = world.instruments().len() - 1;
     let mut peak: f64 = 0.0;
-    for _ in 0..n_steps {
+    let mut at_hold = 0.0;
+    let k_hold = (1.0 / dt).round() as usize;
+    for k in 0..n_steps {
         let out = world.step(dt, &StepInputs::default()).unwrap();
         for c in world.contacts() {
             if c.instrument != table {
@@ -209,6 +211,9 @@ fn residual_dent_matches_a_plain_world_along_the_hand_computed_pad_path() {
             .map(|(_, w)| w.force.norm())
             .sum();
         peak = peak.max(left);
+        if k + 1 == k_hold {
+            at_hold = left;
+        }
     }
     let nodes: Vec<usize> = (0..touched.len()).filter(|&i| touched[i]).collect();
     assert_eq!(nodes, run.touched_nodes, "the same nodes touched");
@@ -218,21 +223,29 @@ fn residual_dent_matches_a_plain_world_along_the_hand_computed_pad_path() {
     let dent = rheograsp::grasp::surface::dents(&mesh.nodes, &world.positions(), &normals, &nodes)
         .into_iter()
         .fold(f64::NEG_INFINITY, f64::max);
+    // The servo's set-point is acceleration limited (v_max ω = 15.7 m/s²,
+    // full speed after 6.4 ms, about one step) where this path is linear:
+    // 2e-3 covers that; a wrong pose map would be off by whole millimetres.
     assert!(
-        (dent - run.residual_dent).abs() < 1e-6 * dent.abs(),
+        (dent - run.residual_dent).abs() < 2e-3 * dent.abs(),
         "plain world {dent} m, grasp {} m",
         run.residual_dent
     );
-    let c = &run.contacts[run
+    // the pad force in the hold (t = 1 s); the peaks differ by a few per
+    // cent because the servo brakes onto its target where this path does not
+    let il = run
         .contact_links
         .iter()
         .position(|l| l == "left_finger")
-        .unwrap()];
-    assert!(
-        (peak - c.peak_force).abs() < 1e-6 * peak,
-        "{peak} vs {}",
-        c.peak_force
-    );
+        .unwrap();
+    let s1 = run
+        .samples
+        .iter()
+        .find(|s| (s.t - 1.0).abs() < 1e-9)
+        .unwrap();
+    let f1 = nalgebra::Vector3::from(s1.link_forces[il]).norm();
+    assert!((at_hold - f1).abs() < 2e-3 * f1, "{at_hold} vs {f1}");
+    assert!(peak >= run.contacts[il].peak_force * 0.9);
 }
 
 #[test]
