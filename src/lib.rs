@@ -17,6 +17,7 @@ pub mod hand;
 pub mod linalg;
 pub mod material;
 pub mod mesh;
+pub mod node;
 pub mod output;
 pub mod rheology;
 pub mod ros;

@@ -7,6 +7,7 @@
 mod bench;
 mod estimate;
 mod materials;
+mod node;
 mod progress;
 mod scene;
 mod study;
@@ -45,6 +46,8 @@ enum Command {
     Scene(scene::SceneArgs),
     /// Run a strain-measure study (push-and-roll, displacement or force sweep; config/trials3d/).
     Study(study::StudyArgs),
+    /// Serve the simulation as a ROS 2 node (topics, actions, iceoryx2: see the README).
+    Node(node::NodeArgs),
     /// Print speed figures of the reference trials.
     Bench(bench::BenchArgs),
     /// Time the iceoryx2 command -> state latency (shared memory, 1 kHz stand-in loop).
@@ -61,6 +64,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Synth(a) => synth::run(a.resolve()?),
         Command::Scene(a) => scene::run(a),
         Command::Study(a) => study::run(a),
+        Command::Node(a) => node::run(a),
         Command::Bench(a) => bench::run(a.resolve()?),
         Command::ShmBench(a) => Ok(rheograsp::shm::bench::run_cli(&a)?),
     }

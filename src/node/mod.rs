@@ -14,7 +14,6 @@
 //! - [`netns`]: the loopback-only check the tests and demos run first.
 
 pub mod actions;
-pub mod cli;
 pub mod config;
 pub mod convert;
 pub mod env;
@@ -31,6 +30,7 @@ pub use config::{ClockMode, NodeConfig, NodeConfigError};
 pub use env::{DiscoveryRange, RosEnvironment};
 pub use physics::StepHook;
 pub use ros::{run_node, NodeError, RunOptions};
+pub use scene::{build_simulation, SceneBuildError};
 pub use sim::{
     FrameSpec, JointCommand, JointTarget, LinkContact, NodeSimulation, Rejected, Snapshot,
     StepFailed,

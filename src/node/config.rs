@@ -3,6 +3,7 @@
 //! Every field has a default (the shipped file only restates them) and is
 //! checked by [`NodeConfig::validate`]; errors name the file and the field.
 
+use crate::shm::{ShmConfig, ShmError};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 
@@ -74,8 +75,33 @@ pub struct NodeConfig {
     pub gripper: GripperSection,
     /// Trajectory input (topic and FollowJointTrajectory action).
     pub trajectory: TrajectorySection,
-    /// What is simulated (wired to the `World` by the scene builder).
+    /// What is simulated (the FE world with the URDF hand, see
+    /// [`crate::node::scene`]).
     pub scene: SceneSection,
+    /// The iceoryx2 shared-memory channel for co-located planners.
+    pub shm: ShmSection,
+}
+
+/// `[shm]`: iceoryx2 services `<prefix>/state`, `<prefix>/state/event` and
+/// `<prefix>/command` (see [`crate::shm`]); every field but `enabled` is a
+/// field of [`ShmConfig`] with its documented default.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(default)]
+pub struct ShmSection {
+    /// Open the services (`true`) or not. Default `true`.
+    pub enabled: bool,
+    /// Names and buffer sizes ([`ShmConfig`]; unknown keys are rejected).
+    #[serde(flatten)]
+    pub config: ShmConfig,
+}
+
+impl Default for ShmSection {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            config: ShmConfig::default(),
+        }
+    }
 }
 
 /// `[ros]`
@@ -458,6 +484,27 @@ impl NodeConfig {
                 format!("expected a finite value ≥ 0 m/s², got {}", s.gravity),
             ));
         }
+        if let Err(e) = self.shm.config.validate() {
+            return Err(match e {
+                ShmError::Config { field, expected } => bad(shm_field(field), expected),
+                other => bad("shm", other.to_string()),
+            });
+        }
         Ok(())
+    }
+}
+
+/// `shm.<field>` as a static name.
+fn shm_field(field: &'static str) -> &'static str {
+    match field {
+        "prefix" => "shm.prefix",
+        "node_name" => "shm.node_name",
+        "state_buffer" => "shm.state_buffer",
+        "state_history" => "shm.state_history",
+        "state_subscribers" => "shm.state_subscribers",
+        "event_listeners" => "shm.event_listeners",
+        "command_buffer" => "shm.command_buffer",
+        "command_publishers" => "shm.command_publishers",
+        _ => "shm",
     }
 }
