@@ -28,6 +28,7 @@ struct RunningNode {
 
 impl RunningNode {
     fn start(cfg: NodeConfig, sim: ToyGripper) -> Self {
+        init_test_log();
         let stop = Arc::new(AtomicBool::new(false));
         let opts = RunOptions {
             stop: Some(stop.clone()),

@@ -273,29 +273,25 @@ fn trajectories_are_validated_and_sampled_like_joint_trajectory_controller() {
 
 #[test]
 fn netns_check_accepts_only_a_lone_loopback_up_with_multicast() {
-    use rheograsp::node::netns::{check_in, NetnsError};
-    let d = tempfile::tempdir().unwrap();
-    let mk = |name: &str, flags: &str| {
-        std::fs::create_dir_all(d.path().join(name)).unwrap();
-        std::fs::write(d.path().join(name).join("flags"), flags).unwrap();
-    };
-    mk("lo", "0x1009\n"); // UP | LOOPBACK | MULTICAST
-    assert_eq!(check_in(d.path()), Ok(()));
-    mk("lo", "0x9\n");
+    use rheograsp::node::netns::{check_interfaces, interfaces, NetnsError};
+    let l = |flags: u32| vec![("lo".to_string(), flags)];
+    assert_eq!(check_interfaces(&l(0x1009)), Ok(())); // UP | LOOPBACK | MULTICAST
     assert!(matches!(
-        check_in(d.path()),
+        check_interfaces(&l(0x9)),
         Err(NetnsError::LoopbackNotReady(_))
     ));
-    mk("lo", "0x1008\n");
     assert!(matches!(
-        check_in(d.path()),
+        check_interfaces(&l(0x1008)),
         Err(NetnsError::LoopbackNotReady(_))
     ));
-    mk("lo", "0x1009\n");
-    mk("eth0", "0x1003\n");
+    let mut two = l(0x1009);
+    two.push(("eth0".into(), 0x1003));
     assert!(
-        matches!(check_in(d.path()), Err(NetnsError::OtherInterfaces(s)) if s.contains("eth0"))
+        matches!(check_interfaces(&two), Err(NetnsError::OtherInterfaces(s)) if s.contains("eth0"))
     );
+    // the real list of this process: it always has lo
+    let here = interfaces().unwrap();
+    assert!(here.iter().any(|(n, _)| n == "lo"), "{here:?}");
 }
 
 #[test]

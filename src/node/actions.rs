@@ -16,7 +16,7 @@ use crate::ros::msg::control_msgs::{
 };
 use crate::ros::msg::trajectory_msgs::JointTrajectoryPoint;
 use ros2_client::action::{AsyncActionServer, ExecutingGoalHandle, GoalEndStatus, GoalId};
-use ros2_client::{ActionTypeName, Name, Node, ServiceMapping};
+use ros2_client::{ActionTypeName, Node, ServiceMapping};
 use std::collections::BTreeMap;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
@@ -37,23 +37,16 @@ const RESULT_WAIT: Duration = Duration::from_secs(30);
 /// How long a goal waits for a snapshot before giving up (physics gone).
 const SNAPSHOT_WAIT: Duration = Duration::from_secs(10);
 
-fn name(n: &str) -> Result<Name, NodeError> {
-    Name::parse(n).map_err(|e| NodeError::Name {
-        name: n.into(),
-        message: format!("{e:?}"),
-    })
-}
-
 /// Create `rheograsp/gripper_cmd`.
 pub fn create_gripper_server(
     node: &mut Node,
     mapping: ServiceMapping,
-    _s: &Shared,
+    s: &Shared,
 ) -> Result<GripperServer, NodeError> {
     let server = node
         .create_action_server(
             mapping,
-            &name("rheograsp/gripper_cmd")?,
+            &s.name("rheograsp/gripper_cmd")?,
             &ActionTypeName::new("control_msgs", "GripperCommand"),
             qos::action_server(),
         )
@@ -68,12 +61,12 @@ pub fn create_gripper_server(
 pub fn create_trajectory_server(
     node: &mut Node,
     mapping: ServiceMapping,
-    _s: &Shared,
+    s: &Shared,
 ) -> Result<TrajectoryServer, NodeError> {
     let server = node
         .create_action_server(
             mapping,
-            &name("rheograsp/follow_joint_trajectory")?,
+            &s.name("rheograsp/follow_joint_trajectory")?,
             &ActionTypeName::new("control_msgs", "FollowJointTrajectory"),
             qos::action_server(),
         )

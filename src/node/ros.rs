@@ -121,12 +121,10 @@ impl Shared {
         r
     }
 
-    /// Resolve a name relative to the node namespace.
-    fn name(&self, relative: &str) -> Result<Name, NodeError> {
-        Name::parse(relative).map_err(|e| NodeError::Name {
-            name: relative.into(),
-            message: format!("{e:?}"),
-        })
+    /// Resolve a name (relative names in the node namespace) to an
+    /// absolute one; see [`resolve_name`].
+    pub fn name(&self, name: &str) -> Result<Name, NodeError> {
+        resolve_name(&self.cfg.ros.namespace, name)
     }
 }
 
@@ -156,6 +154,24 @@ pub fn run_node(
         .build()
         .map_err(NodeError::Runtime)?;
     rt.block_on(serve(cfg, env, sim, opts))
+}
+
+/// Resolve `name` as rcl does: absolute names stay, relative ones go under
+/// `namespace`. The result is always absolute, because ros2-client 0.12
+/// joins a relative name to the root namespace `/` as `rt//name`, a topic
+/// no other ROS 2 implementation would match.
+pub fn resolve_name(namespace: &str, name: &str) -> Result<Name, NodeError> {
+    let full = if name.starts_with('/') {
+        name.to_string()
+    } else if namespace == "/" {
+        format!("/{name}")
+    } else {
+        format!("{}/{name}", namespace.trim_end_matches('/'))
+    };
+    Name::parse(&full).map_err(|e| NodeError::Name {
+        name: full.clone(),
+        message: format!("{e:?}"),
+    })
 }
 
 fn wall_ns() -> i64 {

@@ -246,3 +246,28 @@ impl NodeSimulation for ToyGripper {
         }
     }
 }
+
+/// Log to stderr at `RHEOGRASP_TEST_LOG` (error..trace; unset: off), for
+/// debugging the DDS tests.
+pub fn init_test_log() {
+    struct L(log::LevelFilter);
+    impl log::Log for L {
+        fn enabled(&self, m: &log::Metadata) -> bool {
+            m.level() <= self.0
+        }
+        fn log(&self, r: &log::Record) {
+            if self.enabled(r.metadata()) {
+                eprintln!("[{} {}] {}", r.level(), r.target(), r.args());
+            }
+        }
+        fn flush(&self) {}
+    }
+    if let Some(level) = std::env::var("RHEOGRASP_TEST_LOG")
+        .ok()
+        .and_then(|v| v.parse::<log::LevelFilter>().ok())
+    {
+        if log::set_logger(Box::leak(Box::new(L(level)))).is_ok() {
+            log::set_max_level(level);
+        }
+    }
+}
