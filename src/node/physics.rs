@@ -19,6 +19,11 @@ use std::sync::mpsc::{Receiver, SyncSender, TryRecvError, TrySendError};
 use std::sync::Arc;
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
+/// How far behind the wall clock the real-time loop may fall and still catch
+/// up by stepping without sleeping; beyond it re-anchors (the lost time is
+/// counted in `overruns`, not replayed).
+pub const MAX_CATCH_UP: Duration = Duration::from_millis(50);
+
 /// Something the DDS side asks of the physics.
 #[derive(Debug)]
 pub enum PhysicsInput {
@@ -389,16 +394,18 @@ impl Loop<'_> {
                 let now = Instant::now();
                 if now < next {
                     std::thread::sleep(next - now);
-                    next += step_dur;
-                } else {
-                    if now - next > step_dur {
-                        // more than a step behind: count it and re-anchor
-                        // instead of bursting to catch up
-                        self.stats.overruns.fetch_add(1, Ordering::Relaxed);
+                } else if now - next > step_dur {
+                    // late by more than a step (a slow step, or the OS
+                    // woke us late): count it; catch up by stepping
+                    // without sleeping, so simulated time keeps pace with
+                    // the wall clock, unless so far behind that the burst
+                    // would be long, then re-anchor
+                    self.stats.overruns.fetch_add(1, Ordering::Relaxed);
+                    if now - next > MAX_CATCH_UP {
                         next = now;
                     }
-                    next += step_dur;
                 }
+                next += step_dur;
             }
         }
     }
