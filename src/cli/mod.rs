@@ -5,7 +5,9 @@
 //! subcommand; every choice is a clap [`ValueEnum`](clap::ValueEnum).
 
 mod bench;
+mod batch;
 mod estimate;
+mod grasp;
 mod materials;
 mod node;
 mod progress;
@@ -48,6 +50,10 @@ enum Command {
     Study(study::StudyArgs),
     /// Serve the simulation as a ROS 2 node (topics, actions, iceoryx2: see the README).
     Node(node::NodeArgs),
+    /// Run a scripted grasp trial: a URDF hand grasps an FE object (config/grasp/).
+    Grasp(grasp::GraspArgs),
+    /// Run a grasp trial over the cartesian product of parameter values.
+    Batch(batch::BatchArgs),
     /// Print speed figures of the reference trials.
     Bench(bench::BenchArgs),
     /// Time the iceoryx2 command -> state latency (shared memory, 1 kHz stand-in loop).
@@ -65,6 +71,8 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Scene(a) => scene::run(a),
         Command::Study(a) => study::run(a),
         Command::Node(a) => node::run(a),
+        Command::Grasp(a) => grasp::run(a.resolve()?),
+        Command::Batch(a) => batch::run(a.resolve()?),
         Command::Bench(a) => bench::run(a.resolve()?),
         Command::ShmBench(a) => Ok(rheograsp::shm::bench::run_cli(&a)?),
     }
