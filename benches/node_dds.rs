@@ -22,6 +22,8 @@ fn main() {
         return;
     }
     let mut cfg = NodeConfig::default();
+    cfg.gripper.joints = vec!["left_finger_joint".into(), "right_finger_joint".into()];
+    cfg.shm.enabled = false;
     cfg.clock.publish_rate = cfg.clock.physics_rate;
     let stop = Arc::new(AtomicBool::new(false));
     let opts = RunOptions {

@@ -17,6 +17,16 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
 
+/// The node's defaults for the test double: both fingers are independent
+/// joints there, and no iceoryx2 (tests run in parallel; shared memory is
+/// not namespaced).
+fn toy_config() -> NodeConfig {
+    let mut cfg = NodeConfig::default();
+    cfg.gripper.joints = vec!["left_finger_joint".into(), "right_finger_joint".into()];
+    cfg.shm.enabled = false;
+    cfg
+}
+
 fn peer_script() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/python/cyclone_peer.py")
 }
@@ -93,7 +103,7 @@ fn cyclone_peer_commands_joints_and_receives_every_topic() {
     {
         return;
     }
-    let cfg = NodeConfig::default();
+    let cfg = toy_config();
     let node = RunningNode::start(cfg.clone(), ToyGripper::new());
     // left closes on the disc with a 5 N limit, right with 2 N
     let (lt, le, rt, re) = (0.0, 5.0, 0.0, 2.0);
@@ -240,7 +250,7 @@ fn cyclone_gripper_action_reaches_free_goal_and_stalls_on_the_object() {
     {
         return;
     }
-    let mut cfg = NodeConfig::default();
+    let mut cfg = toy_config();
     cfg.gripper.goal_tolerance = 0.001; // the default 0.01 is a third of the stroke
     let node = RunningNode::start(cfg.clone(), ToyGripper::new());
     // close to 0.025 m (outside the disc of radius 0.02: nothing touched),
@@ -321,7 +331,7 @@ fn cyclone_flood_and_dying_peer_do_not_stop_the_node() {
     {
         return;
     }
-    let cfg = NodeConfig::default();
+    let cfg = toy_config();
     let sim = ToyGripper::new();
     let steps = sim.steps_taken.clone();
     let node = RunningNode::start(cfg.clone(), sim);

@@ -36,7 +36,7 @@ fn defaults_are_what_the_docs_and_the_shipped_file_say() {
     assert_eq!(d.clock.diagnostics_rate, 1.0);
     assert_eq!(d.channels.command_capacity, 256);
     assert_eq!(d.channels.snapshot_capacity, 8);
-    assert_eq!(d.gripper.joints, names());
+    assert_eq!(d.gripper.joints, vec!["left_finger_joint".to_string()]);
     assert_eq!(d.gripper.goal_tolerance, 0.01);
     assert_eq!(d.gripper.stall_velocity_threshold, 0.001);
     assert_eq!(d.gripper.stall_timeout, 1.0);
@@ -46,10 +46,12 @@ fn defaults_are_what_the_docs_and_the_shipped_file_say() {
     assert_eq!(d.trajectory.goal_time_tolerance, 0.5);
     assert_eq!(d.trajectory.max_duration, 3600.0);
     assert_eq!(d.trajectory.max_points, 100_000);
-    assert_eq!(d.scene.material, "sweets-1-dual");
-    assert_eq!(d.scene.dimension, 2);
-    assert_eq!(d.scene.object_radius, 0.03);
-    assert_eq!(d.scene.object_center, [0.0, 0.0, 0.03]);
+    assert_eq!(d.scene.object.material, "sweets-1-dual");
+    assert_eq!(d.scene.object.dimension, 2);
+    assert_eq!(d.scene.object.radius, Some(0.02));
+    assert_eq!(d.scene.hand, Path::new("../urdf/parallel_gripper.urdf"));
+    assert!(d.shm.enabled);
+    assert_eq!(d.shm.config, rheograsp::shm::ShmConfig::default());
     d.validate(Path::new("<default>")).unwrap();
     let shipped = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/node.toml");
     assert_eq!(NodeConfig::load(&shipped).unwrap(), d);
@@ -72,7 +74,7 @@ fn bad_config_values_name_the_file_and_field() {
             "[channels]\ncommand_capacity = 0",
             "channels.command_capacity",
         ),
-        ("[scene]\ndimension = 4", "scene.dimension"),
+        ("[shm]\nstate_buffer = 0", "shm.state_buffer"),
         ("[trajectory]\nmax_points = 0", "trajectory.max_points"),
     ];
     for (text, field) in cases {

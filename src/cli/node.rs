@@ -33,18 +33,11 @@ pub struct NodeArgs {
 
 /// Resolve the configuration, check the environment and run the node.
 pub fn run(args: NodeArgs) -> Result<()> {
-    let (mut cfg, dir) = match &args.config {
-        Some(p) => (
-            NodeConfig::load(p)?,
-            p.parent().map(PathBuf::from).unwrap_or_default(),
-        ),
-        None => (
-            NodeConfig::default(),
-            super::shipped_path("config/node.toml")
-                .parent()
-                .map(Path::to_path_buf)
-                .unwrap_or_default(),
-        ),
+    let (mut cfg, file) = match &args.config {
+        Some(p) => (NodeConfig::load(p)?, p.clone()),
+        // the defaults are config/node.toml's values; its folder resolves
+        // the scene's relative paths
+        None => (NodeConfig::default(), super::shipped_path("config/node.toml")),
     };
     if let Some(ns) = &args.namespace {
         cfg.ros.namespace = ns.clone();
@@ -63,7 +56,7 @@ pub fn run(args: NodeArgs) -> Result<()> {
         Some(s) => bail!("--run-for: expected seconds > 0, got {s}"),
     };
     init_logging();
-    let sim = build_simulation(&cfg, &dir).context("building the node's simulation")?;
+    let sim = build_simulation(&cfg, &file).context("building the node's simulation")?;
     run_node(
         cfg,
         env,

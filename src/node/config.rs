@@ -3,6 +3,7 @@
 //! Every field has a default (the shipped file only restates them) and is
 //! checked by [`NodeConfig::validate`]; errors name the file and the field.
 
+use crate::grasp::config::SceneConfig;
 use crate::shm::{ShmConfig, ShmError};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
@@ -62,7 +63,7 @@ pub enum ServiceMappingChoice {
 }
 
 /// The whole file.
-#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct NodeConfig {
     /// ROS graph settings.
@@ -75,9 +76,12 @@ pub struct NodeConfig {
     pub gripper: GripperSection,
     /// Trajectory input (topic and FollowJointTrajectory action).
     pub trajectory: TrajectorySection,
-    /// What is simulated (the FE world with the URDF hand, see
-    /// [`crate::node::scene`]).
-    pub scene: SceneSection,
+    /// What is simulated: the schema of a grasp trial's `[scene]`
+    /// ([`SceneConfig`]: hand URDF relative to the config file, base pose,
+    /// object, table, friction); its `dt` is replaced by
+    /// `1/clock.physics_rate`. Default [`DEFAULT_SCENE_TOML`].
+    #[serde(default = "default_scene")]
+    pub scene: SceneConfig,
     /// The iceoryx2 shared-memory channel for co-located planners.
     pub shm: ShmSection,
 }
@@ -163,8 +167,9 @@ pub struct ChannelSection {
 #[serde(deny_unknown_fields, default)]
 pub struct GripperSection {
     /// Joints the GripperCommand position is sent to (each gets the same
-    /// target; feedback reports the first). Default
-    /// `["left_finger_joint", "right_finger_joint"]`.
+    /// target; feedback reports the first). Actuated joints only (a mimic
+    /// joint follows its leader). Default `["left_finger_joint"]` (the
+    /// parallel gripper's right finger mimics the left).
     pub joints: Vec<String>,
     /// Position error under which the goal is reached (m or rad, > 0).
     /// Default 0.01.
@@ -198,29 +203,48 @@ pub struct TrajectorySection {
     pub max_points: usize,
 }
 
-/// `[scene]`: the parallel gripper and a 2D sweets object. Read by the
-/// scene builder that constructs the simulation.
-#[derive(Clone, Debug, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct SceneSection {
-    /// Hand URDF, relative to the config file's folder or absolute.
-    /// Default `../urdf/parallel_gripper.urdf`.
-    pub hand_urdf: PathBuf,
-    /// Material preset of `config/materials.toml`. Default `sweets-1-dual`.
-    pub material: String,
-    /// 2 (plane strain/stress slice, x–z plane) or 3. Default 2.
-    pub dimension: u8,
-    /// Object outline: circle radius (m, > 0). Default 0.03.
-    pub object_radius: f64,
-    /// Object centre in the world frame (m). Default `[0, 0, 0.03]`
-    /// (resting on the plate z = 0).
-    pub object_center: [f64; 3],
-    /// Thickness of the 2D slice (m, > 0). Default 0.012.
-    pub thickness: f64,
-    /// Largest triangle area of the 2D mesh (m², > 0). Default 6e-6.
-    pub max_area: f64,
-    /// Gravity magnitude along −z (m/s², ≥ 0). Default 9.81.
-    pub gravity: f64,
+/// The default `[scene]`: the parallel gripper of `urdf/` (fingers pointing
+/// down, closing along world y) over a 40 mm disc of sweets material 1
+/// (dual moduli), 2D, 12 mm thick, lying on a table at z = 0 in the
+/// fingers' closing plane x = 0; kinematic hand. The same text is the
+/// `[scene]` of `config/node.toml` (checked by tests/node_units.rs).
+pub const DEFAULT_SCENE_TOML: &str = r#"
+hand = "../urdf/parallel_gripper.urdf"
+base_xyz = [0.0, 0.0, 0.13]
+base_rpy = [3.141592653589793, 0.0, 0.0]
+mode = "kinematic"
+dt = 0.001
+initial_joints = { left_finger_joint = 0.025 }
+
+[object]
+dimension = 2
+shape = "disc"
+radius = 0.02
+material = "sweets-1-dual"
+density = 1250.0
+thickness = 0.012
+plane = { point = [0.0, 0.0, 0.0], normal = [1.0, 0.0, 0.0], u = [0.0, 1.0, 0.0] }
+
+[table]
+top = 0.0
+"#;
+
+fn default_scene() -> SceneConfig {
+    toml::from_str(DEFAULT_SCENE_TOML).expect("DEFAULT_SCENE_TOML is a valid [scene]")
+}
+
+impl Default for NodeConfig {
+    fn default() -> Self {
+        Self {
+            ros: RosSection::default(),
+            clock: ClockSection::default(),
+            channels: ChannelSection::default(),
+            gripper: GripperSection::default(),
+            trajectory: TrajectorySection::default(),
+            scene: default_scene(),
+            shm: ShmSection::default(),
+        }
+    }
 }
 
 impl Default for RosSection {
@@ -258,7 +282,7 @@ impl Default for ChannelSection {
 impl Default for GripperSection {
     fn default() -> Self {
         Self {
-            joints: vec!["left_finger_joint".into(), "right_finger_joint".into()],
+            joints: vec!["left_finger_joint".into()],
             goal_tolerance: 0.01,
             stall_velocity_threshold: 0.001,
             stall_timeout: 1.0,
@@ -275,21 +299,6 @@ impl Default for TrajectorySection {
             goal_time_tolerance: 0.5,
             max_duration: 3600.0,
             max_points: 100_000,
-        }
-    }
-}
-
-impl Default for SceneSection {
-    fn default() -> Self {
-        Self {
-            hand_urdf: PathBuf::from("../urdf/parallel_gripper.urdf"),
-            material: "sweets-1-dual".into(),
-            dimension: 2,
-            object_radius: 0.03,
-            object_center: [0.0, 0.0, 0.03],
-            thickness: 0.012,
-            max_area: 6.0e-6,
-            gravity: 9.81,
         }
     }
 }
@@ -438,9 +447,6 @@ impl NodeConfig {
             ("gripper.action_monitor_rate", g.action_monitor_rate),
             ("trajectory.goal_tolerance", self.trajectory.goal_tolerance),
             ("trajectory.max_duration", self.trajectory.max_duration),
-            ("scene.object_radius", self.scene.object_radius),
-            ("scene.thickness", self.scene.thickness),
-            ("scene.max_area", self.scene.max_area),
         ] {
             if !(v.is_finite() && v > 0.0) {
                 return Err(bad(field, format!("expected a finite value > 0, got {v}")));
@@ -458,31 +464,6 @@ impl NodeConfig {
         }
         if t.max_points == 0 {
             return Err(bad("trajectory.max_points", "expected ≥ 1, got 0".into()));
-        }
-        let s = &self.scene;
-        if s.dimension != 2 && s.dimension != 3 {
-            return Err(bad(
-                "scene.dimension",
-                format!("expected 2 or 3, got {}", s.dimension),
-            ));
-        }
-        if s.material.is_empty() {
-            return Err(bad(
-                "scene.material",
-                "expected a preset name of config/materials.toml".into(),
-            ));
-        }
-        if s.object_center.iter().any(|v| !v.is_finite()) {
-            return Err(bad(
-                "scene.object_center",
-                format!("expected finite coordinates, got {:?}", s.object_center),
-            ));
-        }
-        if !(s.gravity.is_finite() && s.gravity >= 0.0) {
-            return Err(bad(
-                "scene.gravity",
-                format!("expected a finite value ≥ 0 m/s², got {}", s.gravity),
-            ));
         }
         if let Err(e) = self.shm.config.validate() {
             return Err(match e {

@@ -22,15 +22,16 @@ pub mod physics;
 pub mod qos;
 pub mod ros;
 pub mod scene;
+pub mod shm;
 pub mod sim;
 pub mod trajectory;
 pub mod validate;
 
 pub use config::{ClockMode, NodeConfig, NodeConfigError};
 pub use env::{DiscoveryRange, RosEnvironment};
-pub use physics::StepHook;
+pub use physics::{HookContext, HookFactory, StepHook};
 pub use ros::{run_node, NodeError, RunOptions};
-pub use scene::{build_simulation, SceneBuildError};
+pub use scene::{build_simulation, GraspNodeSim, SceneBuildError};
 pub use sim::{
     FrameSpec, JointCommand, JointTarget, LinkContact, NodeSimulation, Rejected, Snapshot,
     StepFailed,

@@ -12,7 +12,7 @@
 //! - Statistics are atomics read by `/diagnostics`.
 
 use super::config::{ClockMode, NodeConfig};
-use super::sim::{JointCommand, JointTarget, NodeSimulation, Snapshot};
+use super::sim::{JointCommand, JointTarget, NodeSimulation, Rejected, Snapshot};
 use super::trajectory::Trajectory;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::mpsc::{Receiver, SyncSender, TryRecvError, TrySendError};
@@ -108,13 +108,32 @@ pub struct PhysicsStats {
 
 /// Hooks called on the physics thread around every step (e.g. the
 /// iceoryx2 state publisher and command subscriber): they see every step,
-/// not only the published ones, and must not block.
-pub trait StepHook: Send {
-    /// Before a step: push commands received out of band (seq, command).
-    fn before_step(&mut self, _joint_names: &[String], _commands: &mut Vec<(u64, JointCommand)>) {}
-    /// After a step.
-    fn after_step(&mut self, _snapshot: &Snapshot, _stamp_ns: i64, _command_seq: u64) {}
+/// not only the published ones, and must not block. They are built on the
+/// physics thread by a [`HookFactory`] (iceoryx2 ports are not `Send`).
+pub trait StepHook {
+    /// Before a step: push commands received out of band as (the sender's
+    /// seq, command); each is applied to the simulation right after.
+    fn before_step(&mut self, _commands: &mut Vec<(u64, JointCommand)>) {}
+    /// The outcome of applying the command with this seq.
+    fn applied(&mut self, _seq: u64, _result: Result<(), &Rejected>) {}
+    /// After a step, with its snapshot and header stamp.
+    fn after_step(&mut self, _snapshot: &Snapshot, _stamp_ns: i64) {}
 }
+
+/// What a [`HookFactory`] knows of the simulation.
+#[derive(Clone, Debug)]
+pub struct HookContext {
+    /// Joint names, order of `/joint_states`.
+    pub joint_names: Vec<String>,
+    /// Per joint: can be commanded (mimic joints cannot).
+    pub actuated: Vec<bool>,
+    /// Contact link names.
+    pub contact_links: Vec<String>,
+}
+
+/// Builds a [`StepHook`] on the physics thread; an error stops the node
+/// before the first step.
+pub type HookFactory = Box<dyn FnOnce(&HookContext) -> Result<Box<dyn StepHook>, String> + Send>;
 
 /// Handle to the running physics thread.
 pub struct PhysicsHandle {
@@ -148,7 +167,7 @@ pub fn spawn_physics(
     mut sim: Box<dyn NodeSimulation>,
     cfg: &NodeConfig,
     out: tokio::sync::mpsc::Sender<PhysicsOutput>,
-    mut hooks: Vec<Box<dyn StepHook>>,
+    factories: Vec<HookFactory>,
 ) -> std::io::Result<PhysicsHandle> {
     let (tx, rx) = std::sync::mpsc::sync_channel(cfg.channels.command_capacity);
     let stats = Arc::new(PhysicsStats::default());
@@ -161,6 +180,24 @@ pub fn spawn_physics(
     let thread = std::thread::Builder::new()
         .name("rheograsp-physics".into())
         .spawn(move || {
+            let ctx = HookContext {
+                joint_names: sim.joint_names().to_vec(),
+                actuated: (0..sim.joint_names().len())
+                    .map(|j| sim.is_actuated(j))
+                    .collect(),
+                contact_links: sim.contact_links().to_vec(),
+            };
+            let mut hooks = Vec::with_capacity(factories.len());
+            for f in factories {
+                match f(&ctx) {
+                    Ok(h) => hooks.push(h),
+                    Err(e) => {
+                        log::error!("{e}");
+                        let _ = out.blocking_send(PhysicsOutput::Failed(e));
+                        return;
+                    }
+                }
+            }
             let mut lp = Loop {
                 sim: sim.as_mut(),
                 rx,
@@ -349,15 +386,22 @@ impl Loop<'_> {
                 return;
             }
             for hook in hooks.iter_mut() {
-                hook.before_step(self.sim.joint_names(), &mut self.hook_cmds);
+                hook.before_step(&mut self.hook_cmds);
+                for (seq, cmd) in self.hook_cmds.drain(..) {
+                    // an out-of-band command replaces a running trajectory;
+                    // its seq is the sender's, not the node's command_seq
+                    self.trajectory = None;
+                    let r = self.sim.apply(&cmd);
+                    match &r {
+                        Ok(()) => self.stats.commands_applied.fetch_add(1, Ordering::Relaxed),
+                        Err(e) => {
+                            log::warn!("out-of-band command {seq} rejected by the simulation: {e}");
+                            self.stats.commands_rejected.fetch_add(1, Ordering::Relaxed)
+                        }
+                    };
+                    hook.applied(seq, r.as_ref().map(|_| ()));
+                }
             }
-            let hook_cmds = std::mem::take(&mut self.hook_cmds);
-            for (seq, cmd) in &hook_cmds {
-                self.trajectory = None;
-                self.apply(*seq, cmd);
-            }
-            self.hook_cmds = hook_cmds;
-            self.hook_cmds.clear();
             self.follow_trajectory(sim_time);
 
             let t0 = Instant::now();
@@ -380,7 +424,7 @@ impl Loop<'_> {
             self.positions.clone_from(&snap.joint_position);
             let stamp = self.clock_ns(sim_time);
             for hook in hooks.iter_mut() {
-                hook.after_step(&snap, stamp, self.command_seq);
+                hook.after_step(&snap, stamp);
             }
             k += 1;
             if k.is_multiple_of(self.publish_every) {

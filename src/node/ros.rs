@@ -8,8 +8,9 @@ use super::convert;
 use super::env::RosEnvironment;
 use super::physics::{
     offer, spawn_physics, PhysicsHandle, PhysicsInput, PhysicsOutput, PhysicsStats, Published,
-    QueueError, StepHook,
+    QueueError,
 };
+use super::physics::HookFactory;
 use super::qos;
 use super::sim::{FrameSpec, NodeSimulation};
 use super::validate::{self, RejectKind, Rejection};
@@ -131,8 +132,9 @@ impl Shared {
 /// Options of [`run_node`].
 #[derive(Default)]
 pub struct RunOptions {
-    /// Hooks run on the physics thread every step (e.g. iceoryx2).
-    pub hooks: Vec<Box<dyn StepHook>>,
+    /// Extra hooks run on the physics thread every step (the iceoryx2
+    /// channel of `[shm]` is added by [`run_node`] itself when enabled).
+    pub hooks: Vec<HookFactory>,
     /// Stop after this much wall time (tests, demos); `None` = until
     /// SIGINT/SIGTERM.
     pub run_for: Option<Duration>,
@@ -201,11 +203,19 @@ async fn serve(
         urdf: sim.urdf().to_string(),
     };
     for j in &cfg.gripper.joints {
-        if !statics.joint_names.contains(j) {
-            return Err(NodeError::Physics(format!(
-                "gripper.joints names {j:?}, which the simulation does not have (joints: {})",
-                statics.joint_names.join(", ")
-            )));
+        match statics.joint_names.iter().position(|n| n == j) {
+            None => {
+                return Err(NodeError::Physics(format!(
+                    "gripper.joints names {j:?}, which the simulation does not have (joints: {})",
+                    statics.joint_names.join(", ")
+                )))
+            }
+            Some(i) if !sim.is_actuated(i) => {
+                return Err(NodeError::Physics(format!(
+                    "gripper.joints names {j:?}, a mimic joint: name its leader"
+                )))
+            }
+            Some(_) => {}
         }
     }
 
@@ -234,14 +244,19 @@ async fn serve(
         cfg.clock.mode
     );
 
-    // Physics thread.
+    // Physics thread, with the iceoryx2 channel first.
+    let mut hooks = Vec::new();
+    if cfg.shm.enabled {
+        hooks.push(super::shm::ShmHook::factory(cfg.shm.config.clone()));
+    }
+    hooks.extend(opts.hooks);
     let (out_tx, mut out_rx) = tokio::sync::mpsc::channel(cfg.channels.snapshot_capacity);
     let PhysicsHandle {
         input,
         stats,
         stop,
         thread,
-    } = spawn_physics(sim, &cfg, out_tx, opts.hooks)
+    } = spawn_physics(sim, &cfg, out_tx, hooks)
         .map_err(|e| NodeError::Physics(format!("cannot start the physics thread: {e}")))?;
     let (latest_tx, latest_rx) = watch::channel::<Option<Published>>(None);
     let shared = Arc::new(Shared {

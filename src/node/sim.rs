@@ -126,6 +126,11 @@ pub trait NodeSimulation: Send {
     fn frames(&self) -> &[FrameSpec];
     /// The URDF published on `/robot_description`.
     fn urdf(&self) -> &str;
+    /// Whether `joint` can be commanded (false for mimic joints, which
+    /// follow their leader). Default: every joint.
+    fn is_actuated(&self, _joint: usize) -> bool {
+        true
+    }
     /// Set position targets (and effort limits). Called on the physics
     /// thread between steps; takes effect in the next step.
     fn apply(&mut self, cmd: &JointCommand) -> Result<(), Rejected>;
