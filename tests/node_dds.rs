@@ -38,6 +38,9 @@ struct RunningNode {
 
 impl RunningNode {
     fn start(cfg: NodeConfig, sim: ToyGripper) -> Self {
+        Self::start_sim(cfg, Box::new(sim))
+    }
+    fn start_sim(cfg: NodeConfig, sim: Box<dyn rheograsp::node::NodeSimulation>) -> Self {
         init_test_log();
         let stop = Arc::new(AtomicBool::new(false));
         let opts = RunOptions {
@@ -47,7 +50,7 @@ impl RunningNode {
         };
         let env = RosEnvironment::resolve(|_| None).unwrap();
         let thread = std::thread::spawn(move || {
-            run_node(cfg, env, Box::new(sim), opts).map_err(|e| e.to_string())
+            run_node(cfg, env, sim, opts).map_err(|e| e.to_string())
         });
         Self {
             stop,
@@ -251,7 +254,7 @@ fn cyclone_gripper_action_reaches_free_goal_and_stalls_on_the_object() {
         return;
     }
     let mut cfg = toy_config();
-    cfg.gripper.goal_tolerance = 0.001; // the default 0.01 is a third of the stroke
+    cfg.gripper.goal_tolerance = 0.001;
     let node = RunningNode::start(cfg.clone(), ToyGripper::new());
     // close to 0.025 m (outside the disc of radius 0.02: nothing touched),
     // then to 0 with a 3 N limit: it stops on the disc at R − 3/K
@@ -398,4 +401,88 @@ fn cyclone_flood_and_dying_peer_do_not_stop_the_node() {
         assert_close("probe position", f(&res["position"][i]), 0.03, 1e-6);
     }
     node.stop();
+}
+
+/// The shipped scene (GraspSim: the URDF parallel gripper, a 40 mm disc of
+/// sweets material 1, 2D, dynamic hand) served over DDS: the plate carries
+/// the disc's weight, a free close reaches its goal without contact, a close
+/// on the disc with a 5 N limit stalls with the fingers pressing 5 N on it.
+#[test]
+fn cyclone_real_scene_fingers_close_and_contact_force_appears() {
+    if !common_netns::have_cyclonedds()
+        || !common_netns::enter("cyclone_real_scene_fingers_close_and_contact_force_appears")
+    {
+        return;
+    }
+    let file = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("config/node.toml");
+    let mut cfg = NodeConfig::load(&file).unwrap();
+    cfg.shm.enabled = false;
+    let sim = rheograsp::node::build_simulation(&cfg, &file).unwrap();
+    // independent figures: the object's weight from its scene values, the
+    // surface triangle count from the mesh GraspSim built
+    let scene = &cfg.scene.object;
+    let (rho, r, t) = (scene.density, scene.radius.unwrap(), scene.thickness);
+    let weight = rho * std::f64::consts::PI * r * r * t * scene.gravity;
+    let probe = rheograsp::node::GraspNodeSim::from_config(&cfg, &file).unwrap();
+    let n_tris = probe.grasp_sim().surface_triangles().len();
+    let n_nodes = probe.grasp_sim().node_positions().len();
+    drop(probe);
+    let node = RunningNode::start_sim(cfg.clone(), sim);
+    let (free, limit) = (0.0235, 5.0);
+    let res = run_peer(&["real", &free.to_string(), &limit.to_string()]);
+    assert!(node.alive());
+    node.stop();
+
+    // resting on the plate: the plate reads the weight, downwards
+    let sup = vec3(&res["support_before"]["force"]);
+    assert_close("plate force z (N)", sup[2], -weight, 0.05 * weight);
+    assert_close("plate force y (N)", sup[1], 0.0, 0.05 * weight);
+
+    let g = &res["free"];
+    assert_eq!(g["status"], "SUCCEEDED", "{g}");
+    assert_eq!(g["result"]["reached_goal"], true);
+    assert_close(
+        "free position (m)",
+        f(&g["result"]["position"]),
+        free,
+        cfg.gripper.goal_tolerance,
+    );
+    for k in ["contact_left", "contact_right"] {
+        let fo = vec3(&g[k]["force"]);
+        assert_eq!(fo, [0.0; 3], "{k} before touching: {fo:?}");
+    }
+
+    let o = &res["object"];
+    assert_eq!(o["status"], "ABORTED", "{o}");
+    assert_eq!(o["result"]["stalled"], true);
+    assert_eq!(o["result"]["reached_goal"], false);
+    let q = f(&o["result"]["position"]);
+    assert!(q > 0.0 && q < free, "stalled at {q} m, expected on the disc");
+    assert_close("stall effort (N)", f(&o["result"]["effort"]), -limit, 1e-6);
+    // stalled = (nearly) static. One motor drives both fingers (the right
+    // finger mimics the left with multiplier 1), so by virtual work the
+    // limited motor force balances the sum of the two contact forces along
+    // the closing axis
+    let mut sum = 0.0;
+    for k in ["contact_left", "contact_right"] {
+        let fo = vec3(&o[k]["force"]);
+        let norm = (fo[0] * fo[0] + fo[1] * fo[1] + fo[2] * fo[2]).sqrt();
+        eprintln!("{k}: force {fo:?} N in its link frame");
+        assert!(norm > 0.5, "{k}: no contact force ({norm} N)");
+        sum += norm;
+        assert_eq!(o[k]["frame"], k.replace("contact_", "").to_string() + "_finger");
+    }
+    assert_close("sum of finger forces (N)", sum, limit, 0.1 * limit);
+    // the marker: 3 vertices per surface triangle; the cloud: every node,
+    // some touching
+    assert_eq!(res["mesh"]["type"].as_i64(), Some(11));
+    assert_eq!(res["mesh"]["n_points"].as_u64(), Some(3 * n_tris as u64));
+    assert_eq!(res["cloud"]["width"].as_u64(), Some(n_nodes as u64));
+    let touching = res["cloud"]["nodes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|n| n[3].as_u64() == Some(1))
+        .count();
+    assert!(touching >= 2, "{touching} nodes touch the fingers");
 }

@@ -37,7 +37,7 @@ fn defaults_are_what_the_docs_and_the_shipped_file_say() {
     assert_eq!(d.channels.command_capacity, 256);
     assert_eq!(d.channels.snapshot_capacity, 8);
     assert_eq!(d.gripper.joints, vec!["left_finger_joint".to_string()]);
-    assert_eq!(d.gripper.goal_tolerance, 0.01);
+    assert_eq!(d.gripper.goal_tolerance, 0.001);
     assert_eq!(d.gripper.stall_velocity_threshold, 0.001);
     assert_eq!(d.gripper.stall_timeout, 1.0);
     assert!(!d.gripper.allow_stalling);

@@ -70,7 +70,7 @@ pub fn run(args: NodeArgs) -> Result<()> {
 }
 
 /// Log to stderr: `RHEOGRASP_LOG` = error|warn|info|debug|trace (default
-/// info) for this crate, warnings and errors of the DDS libraries.
+/// info) for this crate, errors of the DDS libraries.
 struct StderrLogger {
     level: log::LevelFilter,
 }
@@ -80,11 +80,13 @@ impl log::Log for StderrLogger {
         if m.target().starts_with("rheograsp") {
             m.level() <= self.level
         } else {
-            m.level() <= log::LevelFilter::Warn.min(self.level)
+            m.level() <= log::LevelFilter::Error.min(self.level)
         }
     }
     fn log(&self, r: &log::Record) {
-        if self.enabled(r.metadata()) {
+        // rustdds reports every endpoint it drops after its event loop
+        // stopped as an error; that is shutdown, not a fault
+        if self.enabled(r.metadata()) && !r.args().to_string().starts_with("Cannot remove") {
             eprintln!("[{} {}] {}", r.level(), r.target(), r.args());
         }
     }

@@ -172,7 +172,8 @@ pub struct GripperSection {
     /// parallel gripper's right finger mimics the left).
     pub joints: Vec<String>,
     /// Position error under which the goal is reached (m or rad, > 0).
-    /// Default 0.01.
+    /// Default 0.001 (gripper_action_controller's 0.01 is 40 % of this
+    /// gripper's stroke).
     pub goal_tolerance: f64,
     /// Speed under which the gripper counts as not moving (m/s or rad/s,
     /// > 0). Default 0.001.
@@ -206,13 +207,14 @@ pub struct TrajectorySection {
 /// The default `[scene]`: the parallel gripper of `urdf/` (fingers pointing
 /// down, closing along world y) over a 40 mm disc of sweets material 1
 /// (dual moduli), 2D, 12 mm thick, lying on a table at z = 0 in the
-/// fingers' closing plane x = 0; kinematic hand. The same text is the
+/// fingers' closing plane x = 0; dynamic hand (effort-limited servos, so a
+/// GripperCommand's `max_effort` bounds the squeeze). The same text is the
 /// `[scene]` of `config/node.toml` (checked by tests/node_units.rs).
 pub const DEFAULT_SCENE_TOML: &str = r#"
 hand = "../urdf/parallel_gripper.urdf"
 base_xyz = [0.0, 0.0, 0.13]
 base_rpy = [3.141592653589793, 0.0, 0.0]
-mode = "kinematic"
+mode = "dynamic"
 dt = 0.001
 initial_joints = { left_finger_joint = 0.025 }
 
@@ -283,7 +285,7 @@ impl Default for GripperSection {
     fn default() -> Self {
         Self {
             joints: vec!["left_finger_joint".into()],
-            goal_tolerance: 0.01,
+            goal_tolerance: 0.001,
             stall_velocity_threshold: 0.001,
             stall_timeout: 1.0,
             allow_stalling: false,

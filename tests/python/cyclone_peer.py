@@ -149,6 +149,48 @@ def mode_gripper(args):
     out(res)
 
 
+def mode_real(args):
+    """The real scene: weight on the plate, a free close, a close on the
+    object with a force limit, the contact wrenches, marker and cloud."""
+    free_target, effort = float(args[0]), float(args[1])
+    p = r.Peer()
+    g = r.GripperClient(p)
+    cl = p.reader("rheograsp/contact/left_finger", r.WrenchStamped)
+    cr = p.reader("rheograsp/contact/right_finger", r.WrenchStamped)
+    sup = p.reader("rheograsp/support_wrench", r.WrenchStamped)
+    mesh = p.reader("rheograsp/mesh", r.Marker)
+    nodes = p.reader("rheograsp/nodes", r.PointCloud2, r.qos_sensor())
+    g.wait_ready()
+    r.Peer.wait_matched([cl, cr, sup, mesh, nodes])
+    time.sleep(1.0)
+
+    def wrench(rd):
+        m = wait_first(rd)
+        w = m.wrench
+        return {"frame": m.header.frame_id, "force": [w.force.x, w.force.y, w.force.z],
+                "torque": [w.torque.x, w.torque.y, w.torque.z]}
+
+    res = {"support_before": wrench(sup)}
+    for key, pos, eff in (("free", free_target, 0.0), ("object", 0.0, effort)):
+        accepted, status, result, feedback = g.run(pos, eff)
+        res[key] = {"accepted": accepted, "status": status,
+                    "result": None if result is None else {"position": result.position, "effort": result.effort,
+                                                           "stalled": result.stalled,
+                                                           "reached_goal": result.reached_goal},
+                    "n_feedback": len(feedback)}
+        cl.take(N=1000)
+        cr.take(N=1000)
+        res[key]["contact_left"] = wrench(cl)
+        res[key]["contact_right"] = wrench(cr)
+    mesh.take(N=100)
+    nodes.take(N=100)
+    m = wait_first(mesh)
+    res["mesh"] = {"type": m.type, "n_points": len(m.points)}
+    c = wait_first(nodes)
+    res["cloud"] = {"width": c.width, "nodes": r.decode_cloud(c)}
+    out(res)
+
+
 def mode_flood(args):
     rate, seconds = float(args[0]), float(args[1])
     p = r.Peer()
@@ -226,5 +268,5 @@ def mode_latency(args):
 
 
 if __name__ == "__main__":
-    {"topics": mode_topics, "gripper": mode_gripper, "flood": mode_flood, "probe": mode_probe,
+    {"topics": mode_topics, "gripper": mode_gripper, "flood": mode_flood, "probe": mode_probe, "real": mode_real,
      "latency": mode_latency}[sys.argv[1]](sys.argv[2:])
