@@ -486,3 +486,86 @@ fn cyclone_real_scene_fingers_close_and_contact_force_appears() {
         .count();
     assert!(touching >= 2, "{touching} nodes touch the fingers");
 }
+
+/// iceoryx2 and DDS side by side on the real scene: a Python iceoryx2
+/// subscriber (PyPI iceoryx2 0.10.0) receives every physics step of a 10 s
+/// run (seq without gaps, at 1 kHz), and every /joint_states a Cyclone DDS
+/// peer receives is one of those samples, value for value.
+#[test]
+fn cyclone_and_iceoryx2_see_the_same_states() {
+    if !common_netns::have_cyclonedds()
+        || !common_netns::enter("cyclone_and_iceoryx2_see_the_same_states")
+    {
+        return;
+    }
+    let file = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("config/node.toml");
+    let mut cfg = NodeConfig::load(&file).unwrap();
+    cfg.shm.config.prefix = format!("rheograsp_nodetest_{}", std::process::id());
+    let sim = rheograsp::node::build_simulation(&cfg, &file).unwrap();
+    let node = RunningNode::start_sim(cfg.clone(), sim);
+    let script = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/python/node_shm_record.py");
+    let mut shm = Command::new("python3")
+        .arg(script)
+        .args([cfg.shm.config.prefix.as_str(), "10"])
+        .stdout(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut lines = std::io::BufRead::lines(std::io::BufReader::new(shm.stdout.take().unwrap()));
+    assert_eq!(lines.next().unwrap().unwrap(), "ready");
+    let dds = run_peer(&["record", "9"]);
+    let rec: Value = serde_json::from_str(&lines.next().expect("shm record").unwrap()).unwrap();
+    assert!(shm.wait().unwrap().success());
+    assert!(node.alive());
+    node.stop();
+
+    let seq: Vec<u64> = rec["seq"].as_array().unwrap().iter().map(|v| v.as_u64().unwrap()).collect();
+    assert!(seq.len() >= 9_500, "{} samples in 10 s", seq.len());
+    assert!(
+        seq.windows(2).all(|w| w[1] == w[0] + 1),
+        "iceoryx2 samples with gaps"
+    );
+    let stamps: Vec<u64> = rec["stamp_ns"].as_array().unwrap().iter().map(|v| v.as_u64().unwrap()).collect();
+    for (k, s) in seq.iter().zip(&stamps) {
+        assert_eq!(*s, k * 1_000_000, "stamp of step {k} = sim time");
+    }
+    let key = |v: &Value| -> String { format!("{}|{}|{}", v["position"], v["velocity"], v["effort"]) };
+    let positions = rec["position"].as_array().unwrap();
+    let mut index = std::collections::HashMap::new();
+    for i in 0..seq.len() {
+        let v = serde_json::json!({
+            "position": positions[i],
+            "velocity": rec["velocity"][i],
+            "effort": rec["effort"][i],
+        });
+        let e = index.entry(key(&v)).or_insert((seq[i], 0usize));
+        e.1 += 1;
+    }
+    let js = dds["joint_states"].as_array().unwrap();
+    assert!(js.len() >= 500, "{} joint_states", js.len());
+    let mut matched = 0;
+    let mut moving = 0;
+    let mut unique = 0;
+    for m in js {
+        if let Some(&(k, count)) = index.get(&key(m)) {
+            matched += 1;
+            // a state seen at one step only (the fingers moving) dates the
+            // publication: it must be a publish step (every 10th at 100 Hz)
+            if count == 1 {
+                unique += 1;
+                assert_eq!(k % 10, 0, "joint_states at step {k}: not a publish step");
+            }
+        }
+        moving += usize::from(f(&m["velocity"][0]) != 0.0);
+    }
+    assert!(moving > 10, "the fingers must move during the run");
+    assert!(unique > 10, "{unique} joint_states dated to one step");
+    // joint_states published before the iceoryx2 subscriber connected or
+    // after it left have no partner; every other one must match
+    assert!(
+        matched as f64 >= 0.95 * js.len() as f64,
+        "{matched} of {} joint_states found among the iceoryx2 samples",
+        js.len()
+    );
+    let cmd: Vec<u64> = rec["command_seq"].as_array().unwrap().iter().map(|v| v.as_u64().unwrap()).collect();
+    assert!(cmd.iter().all(|&c| c == 0), "no iceoryx2 command was sent");
+}

@@ -191,6 +191,27 @@ def mode_real(args):
     out(res)
 
 
+def mode_record(args):
+    """Command the gripper closed (5 N) after 2 s and record every
+    /joint_states for SECONDS."""
+    seconds = float(args[0])
+    p = r.Peer()
+    cmd_w = p.writer("rheograsp/joint_command", r.JointState)
+    js = p.reader("joint_states", r.JointState, r.qos_default(100000))
+    r.Peer.wait_matched([cmd_w, js])
+    got = []
+    t0 = time.monotonic()
+    sent = False
+    while time.monotonic() - t0 < seconds:
+        if not sent and time.monotonic() - t0 > 2.0:
+            cmd_w.write(joint_cmd(["left_finger_joint"], [0.0], [], [5.0]))
+            sent = True
+        for m in js.take(N=1000):
+            got.append({"position": list(m.position), "velocity": list(m.velocity), "effort": list(m.effort)})
+        time.sleep(0.01)
+    out({"joint_states": got})
+
+
 def mode_flood(args):
     rate, seconds = float(args[0]), float(args[1])
     p = r.Peer()
@@ -268,5 +289,5 @@ def mode_latency(args):
 
 
 if __name__ == "__main__":
-    {"topics": mode_topics, "gripper": mode_gripper, "flood": mode_flood, "probe": mode_probe, "real": mode_real,
+    {"topics": mode_topics, "gripper": mode_gripper, "flood": mode_flood, "probe": mode_probe, "real": mode_real, "record": mode_record,
      "latency": mode_latency}[sys.argv[1]](sys.argv[2:])
