@@ -4,7 +4,9 @@ use rheograsp::grasp::script::{load_grasp_trial, run_grasp};
 use std::path::Path;
 
 fn shipped(name: &str) -> std::path::PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("config/grasp").join(name)
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("config/grasp")
+        .join(name)
 }
 
 #[test]
@@ -18,7 +20,12 @@ fn smoke_default() {
     for s in run.samples.iter().step_by(10) {
         println!(
             "t {:.3} q {:?} e {:?} grip {:.4} table {:?} n_table {}",
-            s.t, s.joint_positions, s.joint_efforts, s.grip_force, s.support_force, s.table_contacts
+            s.t,
+            s.joint_positions,
+            s.joint_efforts,
+            s.grip_force,
+            s.support_force,
+            s.table_contacts
         );
     }
     println!("{:?}", run.contacts);

@@ -49,9 +49,8 @@ impl RunningNode {
             ..Default::default()
         };
         let env = RosEnvironment::resolve(|_| None).unwrap();
-        let thread = std::thread::spawn(move || {
-            run_node(cfg, env, sim, opts).map_err(|e| e.to_string())
-        });
+        let thread =
+            std::thread::spawn(move || run_node(cfg, env, sim, opts).map_err(|e| e.to_string()));
         Self {
             stop,
             thread: Some(thread),
@@ -457,7 +456,10 @@ fn cyclone_real_scene_fingers_close_and_contact_force_appears() {
     assert_eq!(o["result"]["stalled"], true);
     assert_eq!(o["result"]["reached_goal"], false);
     let q = f(&o["result"]["position"]);
-    assert!(q > 0.0 && q < free, "stalled at {q} m, expected on the disc");
+    assert!(
+        q > 0.0 && q < free,
+        "stalled at {q} m, expected on the disc"
+    );
     assert_close("stall effort (N)", f(&o["result"]["effort"]), -limit, 1e-6);
     // stalled = (nearly) static. One motor drives both fingers (the right
     // finger mimics the left with multiplier 1), so by virtual work the
@@ -470,7 +472,10 @@ fn cyclone_real_scene_fingers_close_and_contact_force_appears() {
         eprintln!("{k}: force {fo:?} N in its link frame");
         assert!(norm > 0.5, "{k}: no contact force ({norm} N)");
         sum += norm;
-        assert_eq!(o[k]["frame"], k.replace("contact_", "").to_string() + "_finger");
+        assert_eq!(
+            o[k]["frame"],
+            k.replace("contact_", "").to_string() + "_finger"
+        );
     }
     assert_close("sum of finger forces (N)", sum, limit, 0.1 * limit);
     // the marker: 3 vertices per surface triangle; the cloud: every node,
@@ -518,17 +523,28 @@ fn cyclone_and_iceoryx2_see_the_same_states() {
     assert!(node.alive());
     node.stop();
 
-    let seq: Vec<u64> = rec["seq"].as_array().unwrap().iter().map(|v| v.as_u64().unwrap()).collect();
+    let seq: Vec<u64> = rec["seq"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_u64().unwrap())
+        .collect();
     assert!(seq.len() >= 9_500, "{} samples in 10 s", seq.len());
     assert!(
         seq.windows(2).all(|w| w[1] == w[0] + 1),
         "iceoryx2 samples with gaps"
     );
-    let stamps: Vec<u64> = rec["stamp_ns"].as_array().unwrap().iter().map(|v| v.as_u64().unwrap()).collect();
+    let stamps: Vec<u64> = rec["stamp_ns"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_u64().unwrap())
+        .collect();
     for (k, s) in seq.iter().zip(&stamps) {
         assert_eq!(*s, k * 1_000_000, "stamp of step {k} = sim time");
     }
-    let key = |v: &Value| -> String { format!("{}|{}|{}", v["position"], v["velocity"], v["effort"]) };
+    let key =
+        |v: &Value| -> String { format!("{}|{}|{}", v["position"], v["velocity"], v["effort"]) };
     let positions = rec["position"].as_array().unwrap();
     let mut index = std::collections::HashMap::new();
     for i in 0..seq.len() {
@@ -566,6 +582,122 @@ fn cyclone_and_iceoryx2_see_the_same_states() {
         "{matched} of {} joint_states found among the iceoryx2 samples",
         js.len()
     );
-    let cmd: Vec<u64> = rec["command_seq"].as_array().unwrap().iter().map(|v| v.as_u64().unwrap()).collect();
+    let cmd: Vec<u64> = rec["command_seq"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_u64().unwrap())
+        .collect();
     assert!(cmd.iter().all(|&c| c == 0), "no iceoryx2 command was sent");
+}
+
+/// iceoryx2 nodes of process `pid` that are dead (left behind).
+fn dead_nodes_of(pid: u32) -> usize {
+    use iceoryx2::node::NodeView;
+    use iceoryx2::prelude::*;
+    let mut n = 0;
+    Node::<ipc::Service>::list(iceoryx2::config::Config::global_config(), |state| {
+        if let NodeState::Dead(view) = &state {
+            if view
+                .details()
+                .as_ref()
+                .is_some_and(|d| d.process_id().value() as u32 == pid)
+            {
+                n += 1;
+            }
+        }
+        CallbackProgression::Continue
+    })
+    .unwrap();
+    n
+}
+
+fn wait_for_line(lines: &mut impl Iterator<Item = std::io::Result<String>>, needle: &str) {
+    for l in lines.by_ref() {
+        let l = l.expect("node stderr");
+        eprintln!("node: {l}");
+        if l.contains(needle) {
+            return;
+        }
+    }
+    panic!("the node exited before printing {needle:?}");
+}
+
+/// `rheograsp node` killed with SIGKILL leaves its iceoryx2 services behind;
+/// started again it cleans them up, serves again, and stops cleanly on
+/// SIGTERM.
+#[test]
+fn node_binary_restarts_after_kill_9() {
+    if !common_netns::have_cyclonedds() || !common_netns::enter("node_binary_restarts_after_kill_9")
+    {
+        return;
+    }
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let prefix = format!("rheograsp_restart_{}", std::process::id());
+    let text = std::fs::read_to_string(root.join("config/node.toml"))
+        .unwrap()
+        .replace("\"../urdf/", &format!("\"{}/urdf/", root.display()))
+        .replace("prefix = \"rheograsp\"", &format!("prefix = \"{prefix}\""));
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = dir.path().join("node.toml");
+    std::fs::write(&cfg, text).unwrap();
+    let start = || {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_rheograsp"))
+            .args([
+                "node",
+                "--require-loopback-only",
+                "--run-for",
+                "60",
+                "--config",
+            ])
+            .arg(&cfg)
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        let lines = std::io::BufRead::lines(std::io::BufReader::new(child.stderr.take().unwrap()));
+        (child, lines)
+    };
+    let (mut first, mut lines) = start();
+    wait_for_line(&mut lines, "iceoryx2: publishing");
+    std::thread::sleep(Duration::from_millis(500));
+    let pid1 = first.id();
+    first.kill().unwrap(); // SIGKILL
+    first.wait().unwrap();
+    let t = std::time::Instant::now();
+    while dead_nodes_of(pid1) == 0 {
+        assert!(
+            t.elapsed() < Duration::from_secs(5),
+            "killed node not seen as dead"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+
+    let (mut second, mut lines) = start();
+    wait_for_line(&mut lines, "iceoryx2: publishing");
+    assert_eq!(
+        dead_nodes_of(pid1),
+        0,
+        "the killed node's resources were not cleaned"
+    );
+    // it serves: a subscriber gets its steps
+    let out = Command::new("python3")
+        .arg(root.join("tests/python/node_shm_record.py"))
+        .args([prefix.as_str(), "2"])
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout);
+    let rec: Value = serde_json::from_str(text.lines().last().unwrap()).unwrap();
+    let n = rec["seq"].as_array().unwrap().len();
+    assert!(n >= 1500, "{n} samples in 2 s from the restarted node");
+    let pid = second.id().to_string();
+    assert!(Command::new("kill")
+        .args(["-TERM", &pid])
+        .status()
+        .unwrap()
+        .success());
+    let drain = std::thread::spawn(move || lines.for_each(drop));
+    let status = second.wait().unwrap();
+    drain.join().unwrap();
+    assert!(status.success(), "SIGTERM: {status}");
 }

@@ -72,7 +72,10 @@ pub fn run(cmd: BatchCommand) -> Result<()> {
     let rows = run_sweep(&sweep, jobs, shard);
     std::fs::create_dir_all(&out)?;
     let path = out.join("results.csv");
-    rheograsp::output::atomic::write_file_atomic(&path, results_csv(&sweep, &rows, true).as_bytes())?;
+    rheograsp::output::atomic::write_file_atomic(
+        &path,
+        results_csv(&sweep, &rows, true).as_bytes(),
+    )?;
     let failed = rows.iter().filter(|r| r.result.is_err()).count();
     println!(
         "batch '{}': {} of {} runs (shard {}/{}) on {} threads in {:.2} s, {} failed",

@@ -4,8 +4,8 @@
 //! only then runs by calling public library functions. One file per
 //! subcommand; every choice is a clap [`ValueEnum`](clap::ValueEnum).
 
-mod bench;
 mod batch;
+mod bench;
 mod estimate;
 mod grasp;
 mod materials;

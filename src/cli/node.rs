@@ -37,7 +37,10 @@ pub fn run(args: NodeArgs) -> Result<()> {
         Some(p) => (NodeConfig::load(p)?, p.clone()),
         // the defaults are config/node.toml's values; its folder resolves
         // the scene's relative paths
-        None => (NodeConfig::default(), super::shipped_path("config/node.toml")),
+        None => (
+            NodeConfig::default(),
+            super::shipped_path("config/node.toml"),
+        ),
     };
     if let Some(ns) = &args.namespace {
         cfg.ros.namespace = ns.clone();

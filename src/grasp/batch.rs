@@ -104,7 +104,11 @@ pub fn load_sweep(path: &Path) -> Result<Sweep, GraspError> {
         message: e.to_string(),
     })?;
     if cfg.parameters.is_empty() {
-        return Err(GraspError::field(&file, "parameters", "needs at least one parameter"));
+        return Err(GraspError::field(
+            &file,
+            "parameters",
+            "needs at least one parameter",
+        ));
     }
     let mut parameters = Vec::new();
     for (k, v) in cfg.parameters {
@@ -152,17 +156,13 @@ pub fn load_sweep(path: &Path) -> Result<Sweep, GraspError> {
 impl Sweep {
     fn resolve_value(&self, v: Value) -> Result<super::script::GraspTrial, GraspError> {
         let tf = self.trial_file.display().to_string();
-        let cfg: GraspTrialConfig = v.try_into().map_err(|e: toml::de::Error| {
-            GraspError::Parse {
-                file: tf.clone(),
-                message: e.to_string(),
-            }
-        })?;
-        resolve_trial(
-            cfg,
-            &tf,
-            self.trial_file.parent().unwrap_or(Path::new(".")),
-        )
+        let cfg: GraspTrialConfig =
+            v.try_into()
+                .map_err(|e: toml::de::Error| GraspError::Parse {
+                    file: tf.clone(),
+                    message: e.to_string(),
+                })?;
+        resolve_trial(cfg, &tf, self.trial_file.parent().unwrap_or(Path::new(".")))
     }
 }
 

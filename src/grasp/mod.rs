@@ -27,5 +27,5 @@ pub use config::GraspTrialConfig;
 pub use error::GraspError;
 pub use scene::{resolve_scene, GraspScene, ObjectModel};
 
-pub use sim::GraspSim;
 pub use script::{load_grasp_trial, run_grasp, GraspRun, GraspTrial};
+pub use sim::GraspSim;

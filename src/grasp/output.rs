@@ -13,7 +13,9 @@ use super::sim::GraspSim;
 use crate::hand::JointKind;
 use crate::output::atomic::write_file_atomic;
 use crate::output::plot::{write_line_plot, write_shapes_plot, Band, LinePlot, Series};
-use crate::ros::record::{BagRecorder, FramePose, JointSample, LinkWrench, RecorderOptions, SimFrame};
+use crate::ros::record::{
+    BagRecorder, FramePose, JointSample, LinkWrench, RecorderOptions, SimFrame,
+};
 use nalgebra::{Isometry3, Point3};
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
@@ -135,7 +137,11 @@ pub fn write_grasp_outputs(
     std::fs::create_dir_all(dir).map_err(|e| werr(dir, e))?;
     let mut written = Vec::new();
     let pretty = |v: &Value| serde_json::to_vec_pretty(v).expect("JSON values serialize");
-    written.push(write(dir, "summary.json", &pretty(&summary_json(trial, run)))?);
+    written.push(write(
+        dir,
+        "summary.json",
+        &pretty(&summary_json(trial, run)),
+    )?);
     written.push(write(dir, "forces.csv", forces_csv(run).as_bytes())?);
     written.push(write(dir, "joints.csv", joints_csv(run).as_bytes())?);
     // forces.svg
@@ -188,15 +194,9 @@ pub fn write_grasp_outputs(
     // shapes
     let mut shapes = serde_json::Map::new();
     for s in &run.snapshots {
-        shapes.insert(
-            s.label.clone(),
-            json!({"t": s.t, "positions": s.positions}),
-        );
+        shapes.insert(s.label.clone(), json!({"t": s.t, "positions": s.positions}));
     }
-    shapes.insert(
-        "surface_triangles".into(),
-        json!(run.surface_triangles),
-    );
+    shapes.insert("surface_triangles".into(), json!(run.surface_triangles));
     written.push(write(dir, "shapes.json", &pretty(&Value::Object(shapes)))?);
     if run.dimension == 2 {
         if let Some(plane) = trial.scene.object_plane() {

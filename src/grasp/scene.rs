@@ -150,7 +150,10 @@ pub fn resolve_scene(c: &SceneConfig, file: &str, base: &Path) -> Result<GraspSc
     finite3(file, "scene.base_xyz", &c.base_xyz)?;
     finite3(file, "scene.base_rpy", &c.base_rpy)?;
     if !(c.dt > 0.0 && c.dt <= 0.05) {
-        return Err(fe("scene.dt", format!("must be in (0, 0.05] s, got {}", c.dt)));
+        return Err(fe(
+            "scene.dt",
+            format!("must be in (0, 0.05] s, got {}", c.dt),
+        ));
     }
     if !(c.servo_bandwidth > 0.0 && c.servo_bandwidth.is_finite()) {
         return Err(fe(
@@ -165,7 +168,10 @@ pub fn resolve_scene(c: &SceneConfig, file: &str, base: &Path) -> Result<GraspSc
             format!("cannot read {}: {e}", hand_file.display()),
         )
     })?;
-    let hand_dir = hand_file.parent().map(Path::to_path_buf).unwrap_or_default();
+    let hand_dir = hand_file
+        .parent()
+        .map(Path::to_path_buf)
+        .unwrap_or_default();
     let hand = load_urdf_str(&urdf_text, &hand_file, &hand_dir, &LoadOptions::default()).map_err(
         |source| GraspError::Hand {
             file: file.to_string(),
@@ -237,7 +243,10 @@ pub fn resolve_scene(c: &SceneConfig, file: &str, base: &Path) -> Result<GraspSc
         .fingers
         .resolve()
         .map_err(|m| fe("scene.friction.fingers", m))?;
-    let table_mu = fr.table.resolve().map_err(|m| fe("scene.friction.table", m))?;
+    let table_mu = fr
+        .table
+        .resolve()
+        .map_err(|m| fe("scene.friction.table", m))?;
     for name in fr.links.keys() {
         if hand.link_index(name).is_none() {
             return Err(fe(

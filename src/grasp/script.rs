@@ -166,7 +166,8 @@ pub fn resolve_trial(
                     format!("no joint '{name}' in {}", scene.hand_file.display()),
                 )
             })?;
-            if hand.joints[j].mimic.is_some() || hand.joints[j].kind == crate::hand::JointKind::Fixed
+            if hand.joints[j].mimic.is_some()
+                || hand.joints[j].kind == crate::hand::JointKind::Fixed
             {
                 return Err(fe(
                     &f(&format!("joints.{name}")),
@@ -510,7 +511,11 @@ pub fn run_grasp(
             phases.push((s.label.clone(), s.start, s.start + s.duration));
         }
     }
-    let script_end = trial.script.last().map(|s| s.start + s.duration).unwrap_or(0.0);
+    let script_end = trial
+        .script
+        .last()
+        .map(|s| s.start + s.duration)
+        .unwrap_or(0.0);
     if trial.duration > script_end + 1e-12 {
         phases.push(("recovery".into(), script_end, trial.duration));
     }

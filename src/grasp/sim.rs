@@ -38,8 +38,8 @@ use super::scene::{GraspScene, ObjectModel};
 use super::surface::boundary_facets;
 use crate::contact::instrument::{Instrument, Path, ShapeKind, ShapeSpec};
 use crate::contact::instrument3d::{Instrument3, Path3, ShapeKind3, ShapeSpec3, Waypoint3};
-use crate::hand::{HandInputs, HandModel, HandSim, HandSimOptions, JointKind, SlicePlane, Wrench};
 use crate::contact::law::ContactLaw;
+use crate::hand::{HandInputs, HandModel, HandSim, HandSimOptions, JointKind, SlicePlane, Wrench};
 use crate::world::{ContactSettings, StepInputs, World};
 use nalgebra::{Isometry3, Matrix3, Point2, Vector3};
 
@@ -196,12 +196,15 @@ impl GraspSim {
                     }],
                 )
                 .map_err(ferr("table"))?;
-                insts.push(Instrument3::new("table", spec, path, Some(false)).map_err(ferr("table"))?);
+                insts.push(
+                    Instrument3::new("table", spec, path, Some(false)).map_err(ferr("table"))?,
+                );
                 let triangles = boundary_facets(&fe.mesh)
                     .iter()
                     .map(|f| [f[0] as u32, f[1] as u32, f[2] as u32])
                     .collect();
-                let mut world = Box::new(World::new(fe.clone(), false, Vec::new(), insts, settings));
+                let mut world =
+                    Box::new(World::new(fe.clone(), false, Vec::new(), insts, settings));
                 // hundreds of contact dofs (the resting face): KKT, not superposition
                 world.set_superposition(false);
                 ObjectWorld::Solid { world, triangles }
@@ -413,13 +416,7 @@ impl GraspSim {
                     )?;
                     poses.push((i, p));
                 }
-                let out = world.step(
-                    h,
-                    &StepInputs {
-                        poses,
-                        t_end: None,
-                    },
-                )?;
+                let out = world.step(h, &StepInputs { poses, t_end: None })?;
                 let ni = self.shapes.len();
                 for (i, w) in out.wrenches.iter().enumerate() {
                     let p_i = world.pose(i, out.t).p_WI;
@@ -450,13 +447,7 @@ impl GraspSim {
                         ),
                     ));
                 }
-                let out = world.step(
-                    h,
-                    &StepInputs {
-                        poses,
-                        t_end: None,
-                    },
-                )?;
+                let out = world.step(h, &StepInputs { poses, t_end: None })?;
                 let ni = self.shapes.len();
                 for (i, w) in out.wrenches.iter().enumerate() {
                     let p_i = world.pose(i, out.t).p_WI;

@@ -71,10 +71,7 @@ fn facet_normal<const D: usize>(mesh: &Mesh<D>, f: &[usize; D]) -> SVector<f64, 
 
 /// Outward unit normal per node (zero for interior nodes): the normalized
 /// sum of the adjacent boundary facets' area-weighted normals.
-pub fn node_normals<const D: usize>(
-    mesh: &Mesh<D>,
-    facets: &[[usize; D]],
-) -> Vec<SVector<f64, D>> {
+pub fn node_normals<const D: usize>(mesh: &Mesh<D>, facets: &[[usize; D]]) -> Vec<SVector<f64, D>> {
     let mut n = vec![SVector::<f64, D>::zeros(); mesh.n_nodes()];
     for f in facets {
         let fnrm = facet_normal(mesh, f);

@@ -6,11 +6,11 @@ use super::actions;
 use super::config::{ClockMode, NodeConfig, ServiceMappingChoice};
 use super::convert;
 use super::env::RosEnvironment;
+use super::physics::HookFactory;
 use super::physics::{
     offer, spawn_physics, PhysicsHandle, PhysicsInput, PhysicsOutput, PhysicsStats, Published,
     QueueError,
 };
-use super::physics::HookFactory;
 use super::qos;
 use super::sim::{FrameSpec, NodeSimulation};
 use super::validate::{self, RejectKind, Rejection};

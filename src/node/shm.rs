@@ -42,12 +42,13 @@ impl ShmHook {
         }
         let state = StatePublisher::new(config).map_err(|e| format!("iceoryx2: {e}"))?;
         let commands = CommandSubscriber::new(config, n).map_err(|e| format!("iceoryx2: {e}"))?;
-        let c = state.cleanup_report();
-        if c.cleaned > 0 || c.failed > 0 {
+        let (a, b) = (state.cleanup_report(), commands.cleanup_report());
+        if a.cleaned + b.cleaned > 0 || b.failed > 0 {
             log::info!(
-                "iceoryx2: removed the resources of {} dead node(s) ({} could not be cleaned)",
-                c.cleaned,
-                c.failed
+                "iceoryx2: removed the resources of {} dead node(s) ({} could not be cleaned: \
+                 another user's, or being cleaned by another process)",
+                a.cleaned + b.cleaned,
+                b.failed
             );
         }
         log::info!(
