@@ -15,6 +15,18 @@ const MARKER: &str = "RHEOGRASP_IN_NETNS";
 /// `true`: we are inside the namespace, run the body. `false`: the body
 /// ran in a child (which passed), or the test is skipped outside CI.
 pub fn enter(test_name: &str) -> bool {
+    enter_with(
+        test_name,
+        &[test_name, "--exact", "--nocapture", "--test-threads=1"],
+    )
+}
+
+/// [`enter`] for a benchmark binary (re-executed with `--bench`).
+pub fn enter_bench() -> bool {
+    enter_with("benchmark", &["--bench"])
+}
+
+fn enter_with(test_name: &str, args: &[&str]) -> bool {
     if std::env::var_os(MARKER).is_some() {
         if let Err(e) = rheograsp::node::netns::loopback_only() {
             panic!("refusing to open DDS sockets: {e}");
@@ -27,7 +39,7 @@ pub fn enter(test_name: &str) -> bool {
     let status = Command::new("unshare")
         .args(["--net", "--", "sh", "-c", script, "sh"])
         .arg(&exe)
-        .args([test_name, "--exact", "--nocapture", "--test-threads=1"])
+        .args(args)
         .env(MARKER, "1")
         .status();
     match status {
