@@ -29,7 +29,7 @@ pub enum SceneBuildError {
         /// The node config file.
         file: String,
         /// What the grasp scene resolver or GraspSim said.
-        source: GraspError,
+        source: Box<GraspError>,
     },
 }
 
@@ -64,18 +64,18 @@ impl GraspNodeSim {
         let base = config_file.parent().unwrap_or(Path::new(""));
         let mut scene_cfg = cfg.scene.clone();
         scene_cfg.dt = cfg.step().min(0.05);
-        let err = |source| SceneBuildError::Scene {
+        let err = |source: Box<GraspError>| SceneBuildError::Scene {
             file: file.clone(),
             source,
         };
-        let scene = resolve_scene(&scene_cfg, &file, base).map_err(err)?;
+        let scene = resolve_scene(&scene_cfg, &file, base).map_err(|e| err(Box::new(e)))?;
         Self::new(&scene, &cfg.ros.world_frame).map_err(err)
     }
 
     /// Build from a resolved scene; `world_frame` is the parent of the
     /// hand's root link on `/tf_static`.
-    pub fn new(scene: &GraspScene, world_frame: &str) -> Result<Self, GraspError> {
-        let sim = GraspSim::new(scene)?;
+    pub fn new(scene: &GraspScene, world_frame: &str) -> Result<Self, Box<GraspError>> {
+        let sim = GraspSim::new(scene).map_err(Box::new)?;
         let model = sim.hand_model();
         let mut frames = vec![FrameSpec {
             parent: world_frame.to_string(),
