@@ -18,6 +18,8 @@ exec unshare --net -- sh -c '
   ip link set lo up
   ip link set lo multicast on
   ip route add 224.0.0.0/4 dev lo
+  # Cyclone DDS treats lo as unicast-only unless told otherwise
+  export CYCLONEDDS_URI="<CycloneDDS><Domain><General><Interfaces><NetworkInterface name=\"lo\" multicast=\"true\"/></Interfaces></General></Domain></CycloneDDS>"
   bin=$1; config=$2; here=$3; shift 3
   "$bin" node --config "$config" --require-loopback-only &
   node=$!
