@@ -433,3 +433,23 @@ fn physics_thread_applies_commands_counts_and_resets() {
     drop(rx);
     h.thread.join().unwrap();
 }
+
+#[test]
+fn names_resolve_to_absolute_dds_topics_as_rcl_does() {
+    use rheograsp::node::ros::resolve_name;
+    use ros2_client::NodeName;
+    let node = NodeName::new("/", "rheograsp").unwrap();
+    let dds = |ns: &str, n: &str| resolve_name(ns, n).unwrap().to_dds_name("rt", &node, "");
+    assert_eq!(dds("/", "joint_states"), "rt/joint_states");
+    assert_eq!(
+        dds("/", "rheograsp/contact/left_finger"),
+        "rt/rheograsp/contact/left_finger"
+    );
+    assert_eq!(dds("/left", "joint_states"), "rt/left/joint_states");
+    assert_eq!(
+        dds("/robot/left", "rheograsp/mesh"),
+        "rt/robot/left/rheograsp/mesh"
+    );
+    assert_eq!(dds("/left", "/tf"), "rt/tf");
+    assert!(resolve_name("/", "bad name").is_err());
+}
