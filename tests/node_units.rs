@@ -453,3 +453,50 @@ fn names_resolve_to_absolute_dds_topics_as_rcl_does() {
     assert_eq!(dds("/left", "/tf"), "rt/tf");
     assert!(resolve_name("/", "bad name").is_err());
 }
+
+/// `rheograsp node` with a bad config exits non-zero with an error naming
+/// the file and what is wrong, before any DDS socket is opened.
+#[test]
+fn node_cli_rejects_bad_configs_by_name() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let shipped = std::fs::read_to_string(root.join("config/node.toml")).unwrap();
+    let d = tempfile::tempdir().unwrap();
+    let run = |name: &str, text: &str, extra: &[&str]| {
+        let p = d.path().join(name);
+        std::fs::write(&p, text).unwrap();
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_rheograsp"))
+            .args(["node", "--no-shm", "--config"])
+            .arg(&p)
+            .args(extra)
+            .output()
+            .unwrap();
+        (
+            out.status.code(),
+            String::from_utf8_lossy(&out.stderr).into_owned(),
+            p.display().to_string(),
+        )
+    };
+    let (code, err, p) = run(
+        "missing_urdf.toml",
+        &shipped.replace("../urdf/parallel_gripper.urdf", "no_such_hand.urdf"),
+        &[],
+    );
+    assert_eq!(code, Some(1), "{err}");
+    assert!(
+        err.contains(&p) && err.contains("no_such_hand.urdf"),
+        "{err}"
+    );
+    let (code, err, p) = run(
+        "bad_rate.toml",
+        &shipped.replace("physics_rate = 1000.0", "physics_rate = -5.0"),
+        &[],
+    );
+    assert_eq!(code, Some(1), "{err}");
+    assert!(
+        err.contains(&p) && err.contains("clock.physics_rate"),
+        "{err}"
+    );
+    let (code, err, _) = run("ok.toml", &shipped, &["--run-for=-1"]);
+    assert_eq!(code, Some(1), "{err}");
+    assert!(err.contains("--run-for"), "{err}");
+}
