@@ -9,6 +9,7 @@ mod bench;
 mod estimate;
 mod grasp;
 mod materials;
+mod node;
 mod progress;
 mod scene;
 mod study;
@@ -47,6 +48,8 @@ enum Command {
     Scene(scene::SceneArgs),
     /// Run a strain-measure study (push-and-roll, displacement or force sweep; config/trials3d/).
     Study(study::StudyArgs),
+    /// Serve the simulation as a ROS 2 node (topics, actions, iceoryx2: see the README).
+    Node(node::NodeArgs),
     /// Run a scripted grasp trial: a URDF hand grasps an FE object (config/grasp/).
     Grasp(grasp::GraspArgs),
     /// Run a grasp trial over the cartesian product of parameter values.
@@ -67,6 +70,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Synth(a) => synth::run(a.resolve()?),
         Command::Scene(a) => scene::run(a),
         Command::Study(a) => study::run(a),
+        Command::Node(a) => node::run(a),
         Command::Grasp(a) => grasp::run(a.resolve()?),
         Command::Batch(a) => batch::run(a.resolve()?),
         Command::Bench(a) => bench::run(a.resolve()?),

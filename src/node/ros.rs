@@ -6,9 +6,10 @@ use super::actions;
 use super::config::{ClockMode, NodeConfig, ServiceMappingChoice};
 use super::convert;
 use super::env::RosEnvironment;
+use super::physics::HookFactory;
 use super::physics::{
     offer, spawn_physics, PhysicsHandle, PhysicsInput, PhysicsOutput, PhysicsStats, Published,
-    QueueError, StepHook,
+    QueueError,
 };
 use super::qos;
 use super::sim::{FrameSpec, NodeSimulation};
@@ -121,20 +122,19 @@ impl Shared {
         r
     }
 
-    /// Resolve a name relative to the node namespace.
-    fn name(&self, relative: &str) -> Result<Name, NodeError> {
-        Name::parse(relative).map_err(|e| NodeError::Name {
-            name: relative.into(),
-            message: format!("{e:?}"),
-        })
+    /// Resolve a name (relative names in the node namespace) to an
+    /// absolute one; see [`resolve_name`].
+    pub fn name(&self, name: &str) -> Result<Name, NodeError> {
+        resolve_name(&self.cfg.ros.namespace, name)
     }
 }
 
 /// Options of [`run_node`].
 #[derive(Default)]
 pub struct RunOptions {
-    /// Hooks run on the physics thread every step (e.g. iceoryx2).
-    pub hooks: Vec<Box<dyn StepHook>>,
+    /// Extra hooks run on the physics thread every step (the iceoryx2
+    /// channel of `[shm]` is added by [`run_node`] itself when enabled).
+    pub hooks: Vec<HookFactory>,
     /// Stop after this much wall time (tests, demos); `None` = until
     /// SIGINT/SIGTERM.
     pub run_for: Option<Duration>,
@@ -156,6 +156,24 @@ pub fn run_node(
         .build()
         .map_err(NodeError::Runtime)?;
     rt.block_on(serve(cfg, env, sim, opts))
+}
+
+/// Resolve `name` as rcl does: absolute names stay, relative ones go under
+/// `namespace`. The result is always absolute, because ros2-client 0.12
+/// joins a relative name to the root namespace `/` as `rt//name`, a topic
+/// no other ROS 2 implementation would match.
+pub fn resolve_name(namespace: &str, name: &str) -> Result<Name, NodeError> {
+    let full = if name.starts_with('/') {
+        name.to_string()
+    } else if namespace == "/" {
+        format!("/{name}")
+    } else {
+        format!("{}/{name}", namespace.trim_end_matches('/'))
+    };
+    Name::parse(&full).map_err(|e| NodeError::Name {
+        name: full.clone(),
+        message: format!("{e:?}"),
+    })
 }
 
 fn wall_ns() -> i64 {
@@ -185,11 +203,19 @@ async fn serve(
         urdf: sim.urdf().to_string(),
     };
     for j in &cfg.gripper.joints {
-        if !statics.joint_names.contains(j) {
-            return Err(NodeError::Physics(format!(
-                "gripper.joints names {j:?}, which the simulation does not have (joints: {})",
-                statics.joint_names.join(", ")
-            )));
+        match statics.joint_names.iter().position(|n| n == j) {
+            None => {
+                return Err(NodeError::Physics(format!(
+                    "gripper.joints names {j:?}, which the simulation does not have (joints: {})",
+                    statics.joint_names.join(", ")
+                )))
+            }
+            Some(i) if !sim.is_actuated(i) => {
+                return Err(NodeError::Physics(format!(
+                    "gripper.joints names {j:?}, a mimic joint: name its leader"
+                )))
+            }
+            Some(_) => {}
         }
     }
 
@@ -218,14 +244,19 @@ async fn serve(
         cfg.clock.mode
     );
 
-    // Physics thread.
+    // Physics thread, with the iceoryx2 channel first.
+    let mut hooks = Vec::new();
+    if cfg.shm.enabled {
+        hooks.push(super::shm::ShmHook::factory(cfg.shm.config.clone()));
+    }
+    hooks.extend(opts.hooks);
     let (out_tx, mut out_rx) = tokio::sync::mpsc::channel(cfg.channels.snapshot_capacity);
     let PhysicsHandle {
         input,
         stats,
         stop,
         thread,
-    } = spawn_physics(sim, &cfg, out_tx, opts.hooks)
+    } = spawn_physics(sim, &cfg, out_tx, hooks)
         .map_err(|e| NodeError::Physics(format!("cannot start the physics thread: {e}")))?;
     let (latest_tx, latest_rx) = watch::channel::<Option<Published>>(None);
     let shared = Arc::new(Shared {

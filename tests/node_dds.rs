@@ -17,6 +17,16 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
 
+/// The node's defaults for the test double: both fingers are independent
+/// joints there, and no iceoryx2 (tests run in parallel; shared memory is
+/// not namespaced).
+fn toy_config() -> NodeConfig {
+    let mut cfg = NodeConfig::default();
+    cfg.gripper.joints = vec!["left_finger_joint".into(), "right_finger_joint".into()];
+    cfg.shm.enabled = false;
+    cfg
+}
+
 fn peer_script() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/python/cyclone_peer.py")
 }
@@ -28,6 +38,10 @@ struct RunningNode {
 
 impl RunningNode {
     fn start(cfg: NodeConfig, sim: ToyGripper) -> Self {
+        Self::start_sim(cfg, Box::new(sim))
+    }
+    fn start_sim(cfg: NodeConfig, sim: Box<dyn rheograsp::node::NodeSimulation>) -> Self {
+        init_test_log();
         let stop = Arc::new(AtomicBool::new(false));
         let opts = RunOptions {
             stop: Some(stop.clone()),
@@ -35,9 +49,8 @@ impl RunningNode {
             ..Default::default()
         };
         let env = RosEnvironment::resolve(|_| None).unwrap();
-        let thread = std::thread::spawn(move || {
-            run_node(cfg, env, Box::new(sim), opts).map_err(|e| e.to_string())
-        });
+        let thread =
+            std::thread::spawn(move || run_node(cfg, env, sim, opts).map_err(|e| e.to_string()));
         Self {
             stop,
             thread: Some(thread),
@@ -92,7 +105,7 @@ fn cyclone_peer_commands_joints_and_receives_every_topic() {
     {
         return;
     }
-    let cfg = NodeConfig::default();
+    let cfg = toy_config();
     let node = RunningNode::start(cfg.clone(), ToyGripper::new());
     // left closes on the disc with a 5 N limit, right with 2 N
     let (lt, le, rt, re) = (0.0, 5.0, 0.0, 2.0);
@@ -239,8 +252,8 @@ fn cyclone_gripper_action_reaches_free_goal_and_stalls_on_the_object() {
     {
         return;
     }
-    let mut cfg = NodeConfig::default();
-    cfg.gripper.goal_tolerance = 0.001; // the default 0.01 is a third of the stroke
+    let mut cfg = toy_config();
+    cfg.gripper.goal_tolerance = 0.001;
     let node = RunningNode::start(cfg.clone(), ToyGripper::new());
     // close to 0.025 m (outside the disc of radius 0.02: nothing touched),
     // then to 0 with a 3 N limit: it stops on the disc at R − 3/K
@@ -320,7 +333,7 @@ fn cyclone_flood_and_dying_peer_do_not_stop_the_node() {
     {
         return;
     }
-    let cfg = NodeConfig::default();
+    let cfg = toy_config();
     let sim = ToyGripper::new();
     let steps = sim.steps_taken.clone();
     let node = RunningNode::start(cfg.clone(), sim);
@@ -387,4 +400,304 @@ fn cyclone_flood_and_dying_peer_do_not_stop_the_node() {
         assert_close("probe position", f(&res["position"][i]), 0.03, 1e-6);
     }
     node.stop();
+}
+
+/// The shipped scene (GraspSim: the URDF parallel gripper, a 40 mm disc of
+/// sweets material 1, 2D, dynamic hand) served over DDS: the plate carries
+/// the disc's weight, a free close reaches its goal without contact, a close
+/// on the disc with a 5 N limit stalls with the fingers pressing 5 N on it.
+#[test]
+fn cyclone_real_scene_fingers_close_and_contact_force_appears() {
+    if !common_netns::have_cyclonedds()
+        || !common_netns::enter("cyclone_real_scene_fingers_close_and_contact_force_appears")
+    {
+        return;
+    }
+    let file = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("config/node.toml");
+    let mut cfg = NodeConfig::load(&file).unwrap();
+    cfg.shm.enabled = false;
+    let sim = rheograsp::node::build_simulation(&cfg, &file).unwrap();
+    // independent figures: the object's weight from its scene values, the
+    // surface triangle count from the mesh GraspSim built
+    let scene = &cfg.scene.object;
+    let (rho, r, t) = (scene.density, scene.radius.unwrap(), scene.thickness);
+    let weight = rho * std::f64::consts::PI * r * r * t * scene.gravity;
+    let probe = rheograsp::node::GraspNodeSim::from_config(&cfg, &file).unwrap();
+    let n_tris = probe.grasp_sim().surface_triangles().len();
+    let n_nodes = probe.grasp_sim().node_positions().len();
+    drop(probe);
+    let node = RunningNode::start_sim(cfg.clone(), sim);
+    let (free, limit) = (0.0235, 5.0);
+    let res = run_peer(&["real", &free.to_string(), &limit.to_string()]);
+    assert!(node.alive());
+    node.stop();
+
+    // resting on the plate: the plate reads the weight, downwards
+    let sup = vec3(&res["support_before"]["force"]);
+    assert_close("plate force z (N)", sup[2], -weight, 0.05 * weight);
+    assert_close("plate force y (N)", sup[1], 0.0, 0.05 * weight);
+
+    let g = &res["free"];
+    assert_eq!(g["status"], "SUCCEEDED", "{g}");
+    assert_eq!(g["result"]["reached_goal"], true);
+    assert_close(
+        "free position (m)",
+        f(&g["result"]["position"]),
+        free,
+        cfg.gripper.goal_tolerance,
+    );
+    for k in ["contact_left", "contact_right"] {
+        let fo = vec3(&g[k]["force"]);
+        assert_eq!(fo, [0.0; 3], "{k} before touching: {fo:?}");
+    }
+
+    let o = &res["object"];
+    assert_eq!(o["status"], "ABORTED", "{o}");
+    assert_eq!(o["result"]["stalled"], true);
+    assert_eq!(o["result"]["reached_goal"], false);
+    let q = f(&o["result"]["position"]);
+    assert!(
+        q > 0.0 && q < free,
+        "stalled at {q} m, expected on the disc"
+    );
+    assert_close("stall effort (N)", f(&o["result"]["effort"]), -limit, 1e-6);
+    // stalled = (nearly) static. One motor drives both fingers (the right
+    // finger mimics the left with multiplier 1), so by virtual work the
+    // limited motor force balances the sum of the two contact forces along
+    // the closing axis
+    let mut sum = 0.0;
+    for k in ["contact_left", "contact_right"] {
+        let fo = vec3(&o[k]["force"]);
+        let norm = (fo[0] * fo[0] + fo[1] * fo[1] + fo[2] * fo[2]).sqrt();
+        eprintln!("{k}: force {fo:?} N in its link frame");
+        assert!(norm > 0.5, "{k}: no contact force ({norm} N)");
+        sum += norm;
+        assert_eq!(
+            o[k]["frame"],
+            k.replace("contact_", "").to_string() + "_finger"
+        );
+    }
+    assert_close("sum of finger forces (N)", sum, limit, 0.1 * limit);
+    // the marker: 3 vertices per surface triangle; the cloud: every node,
+    // some touching
+    assert_eq!(res["mesh"]["type"].as_i64(), Some(11));
+    assert_eq!(res["mesh"]["n_points"].as_u64(), Some(3 * n_tris as u64));
+    assert_eq!(res["cloud"]["width"].as_u64(), Some(n_nodes as u64));
+    let touching = res["cloud"]["nodes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|n| n[3].as_u64() == Some(1))
+        .count();
+    assert!(touching >= 2, "{touching} nodes touch the fingers");
+}
+
+/// iceoryx2 and DDS side by side on the real scene: a Python iceoryx2
+/// subscriber (PyPI iceoryx2 0.10.0) receives every physics step of a 10 s
+/// run (seq without gaps, at 1 kHz), and every /joint_states a Cyclone DDS
+/// peer receives is one of those samples, value for value.
+#[test]
+fn cyclone_and_iceoryx2_see_the_same_states() {
+    if !common_netns::have_cyclonedds()
+        || !common_netns::enter("cyclone_and_iceoryx2_see_the_same_states")
+    {
+        return;
+    }
+    let file = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("config/node.toml");
+    let mut cfg = NodeConfig::load(&file).unwrap();
+    cfg.shm.config.prefix = format!("rheograsp_nodetest_{}", std::process::id());
+    let sim = rheograsp::node::build_simulation(&cfg, &file).unwrap();
+    let node = RunningNode::start_sim(cfg.clone(), sim);
+    let script = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/python/node_shm_record.py");
+    let mut shm = Command::new("python3")
+        .arg(script)
+        .args([cfg.shm.config.prefix.as_str(), "10"])
+        .stdout(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut lines = std::io::BufRead::lines(std::io::BufReader::new(shm.stdout.take().unwrap()));
+    assert_eq!(lines.next().unwrap().unwrap(), "ready");
+    let dds = run_peer(&["record", "9"]);
+    let rec: Value = serde_json::from_str(&lines.next().expect("shm record").unwrap()).unwrap();
+    assert!(shm.wait().unwrap().success());
+    assert!(node.alive());
+    node.stop();
+
+    let seq: Vec<u64> = rec["seq"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_u64().unwrap())
+        .collect();
+    assert!(seq.len() >= 9_500, "{} samples in 10 s", seq.len());
+    assert!(
+        seq.windows(2).all(|w| w[1] == w[0] + 1),
+        "iceoryx2 samples with gaps"
+    );
+    let stamps: Vec<u64> = rec["stamp_ns"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_u64().unwrap())
+        .collect();
+    for (k, s) in seq.iter().zip(&stamps) {
+        assert_eq!(*s, k * 1_000_000, "stamp of step {k} = sim time");
+    }
+    let key =
+        |v: &Value| -> String { format!("{}|{}|{}", v["position"], v["velocity"], v["effort"]) };
+    let positions = rec["position"].as_array().unwrap();
+    let mut index = std::collections::HashMap::new();
+    for i in 0..seq.len() {
+        let v = serde_json::json!({
+            "position": positions[i],
+            "velocity": rec["velocity"][i],
+            "effort": rec["effort"][i],
+        });
+        let e = index.entry(key(&v)).or_insert((seq[i], 0usize));
+        e.1 += 1;
+    }
+    let js = dds["joint_states"].as_array().unwrap();
+    assert!(js.len() >= 500, "{} joint_states", js.len());
+    let mut matched = 0;
+    let mut moving = 0;
+    let mut unique = 0;
+    for m in js {
+        if let Some(&(k, count)) = index.get(&key(m)) {
+            matched += 1;
+            // a state seen at one step only (the fingers moving) dates the
+            // publication: it must be a publish step (every 10th at 100 Hz)
+            if count == 1 {
+                unique += 1;
+                assert_eq!(k % 10, 0, "joint_states at step {k}: not a publish step");
+            }
+        }
+        moving += usize::from(f(&m["velocity"][0]) != 0.0);
+    }
+    assert!(moving > 10, "the fingers must move during the run");
+    assert!(unique > 10, "{unique} joint_states dated to one step");
+    // joint_states published before the iceoryx2 subscriber connected or
+    // after it left have no partner; every other one must match
+    assert!(
+        matched as f64 >= 0.95 * js.len() as f64,
+        "{matched} of {} joint_states found among the iceoryx2 samples",
+        js.len()
+    );
+    let cmd: Vec<u64> = rec["command_seq"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_u64().unwrap())
+        .collect();
+    assert!(cmd.iter().all(|&c| c == 0), "no iceoryx2 command was sent");
+}
+
+/// iceoryx2 nodes of process `pid` that are dead (left behind).
+fn dead_nodes_of(pid: u32) -> usize {
+    use iceoryx2::node::NodeView;
+    use iceoryx2::prelude::*;
+    let mut n = 0;
+    Node::<ipc::Service>::list(iceoryx2::config::Config::global_config(), |state| {
+        if let NodeState::Dead(view) = &state {
+            if view
+                .details()
+                .as_ref()
+                .is_some_and(|d| d.process_id().value() as u32 == pid)
+            {
+                n += 1;
+            }
+        }
+        CallbackProgression::Continue
+    })
+    .unwrap();
+    n
+}
+
+fn wait_for_line(lines: &mut impl Iterator<Item = std::io::Result<String>>, needle: &str) {
+    for l in lines.by_ref() {
+        let l = l.expect("node stderr");
+        eprintln!("node: {l}");
+        if l.contains(needle) {
+            return;
+        }
+    }
+    panic!("the node exited before printing {needle:?}");
+}
+
+/// `rheograsp node` killed with SIGKILL leaves its iceoryx2 services behind;
+/// started again it cleans them up, serves again, and stops cleanly on
+/// SIGTERM.
+#[test]
+fn node_binary_restarts_after_kill_9() {
+    if !common_netns::have_cyclonedds() || !common_netns::enter("node_binary_restarts_after_kill_9")
+    {
+        return;
+    }
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let prefix = format!("rheograsp_restart_{}", std::process::id());
+    let text = std::fs::read_to_string(root.join("config/node.toml"))
+        .unwrap()
+        .replace("\"../urdf/", &format!("\"{}/urdf/", root.display()))
+        .replace("prefix = \"rheograsp\"", &format!("prefix = \"{prefix}\""));
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = dir.path().join("node.toml");
+    std::fs::write(&cfg, text).unwrap();
+    let start = || {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_rheograsp"))
+            .args([
+                "node",
+                "--require-loopback-only",
+                "--run-for",
+                "60",
+                "--config",
+            ])
+            .arg(&cfg)
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        let lines = std::io::BufRead::lines(std::io::BufReader::new(child.stderr.take().unwrap()));
+        (child, lines)
+    };
+    let (mut first, mut lines) = start();
+    wait_for_line(&mut lines, "iceoryx2: publishing");
+    std::thread::sleep(Duration::from_millis(500));
+    let pid1 = first.id();
+    first.kill().unwrap(); // SIGKILL
+    first.wait().unwrap();
+    let t = std::time::Instant::now();
+    while dead_nodes_of(pid1) == 0 {
+        assert!(
+            t.elapsed() < Duration::from_secs(5),
+            "killed node not seen as dead"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+
+    let (mut second, mut lines) = start();
+    wait_for_line(&mut lines, "iceoryx2: publishing");
+    assert_eq!(
+        dead_nodes_of(pid1),
+        0,
+        "the killed node's resources were not cleaned"
+    );
+    // it serves: a subscriber gets its steps
+    let out = Command::new("python3")
+        .arg(root.join("tests/python/node_shm_record.py"))
+        .args([prefix.as_str(), "2"])
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout);
+    let rec: Value = serde_json::from_str(text.lines().last().unwrap()).unwrap();
+    let n = rec["seq"].as_array().unwrap().len();
+    assert!(n >= 1500, "{n} samples in 2 s from the restarted node");
+    let pid = second.id().to_string();
+    assert!(Command::new("kill")
+        .args(["-TERM", &pid])
+        .status()
+        .unwrap()
+        .success());
+    let drain = std::thread::spawn(move || lines.for_each(drop));
+    let status = second.wait().unwrap();
+    drain.join().unwrap();
+    assert!(status.success(), "SIGTERM: {status}");
 }

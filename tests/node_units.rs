@@ -36,8 +36,8 @@ fn defaults_are_what_the_docs_and_the_shipped_file_say() {
     assert_eq!(d.clock.diagnostics_rate, 1.0);
     assert_eq!(d.channels.command_capacity, 256);
     assert_eq!(d.channels.snapshot_capacity, 8);
-    assert_eq!(d.gripper.joints, names());
-    assert_eq!(d.gripper.goal_tolerance, 0.01);
+    assert_eq!(d.gripper.joints, vec!["left_finger_joint".to_string()]);
+    assert_eq!(d.gripper.goal_tolerance, 0.001);
     assert_eq!(d.gripper.stall_velocity_threshold, 0.001);
     assert_eq!(d.gripper.stall_timeout, 1.0);
     assert!(!d.gripper.allow_stalling);
@@ -46,10 +46,12 @@ fn defaults_are_what_the_docs_and_the_shipped_file_say() {
     assert_eq!(d.trajectory.goal_time_tolerance, 0.5);
     assert_eq!(d.trajectory.max_duration, 3600.0);
     assert_eq!(d.trajectory.max_points, 100_000);
-    assert_eq!(d.scene.material, "sweets-1-dual");
-    assert_eq!(d.scene.dimension, 2);
-    assert_eq!(d.scene.object_radius, 0.03);
-    assert_eq!(d.scene.object_center, [0.0, 0.0, 0.03]);
+    assert_eq!(d.scene.object.material, "sweets-1-dual");
+    assert_eq!(d.scene.object.dimension, 2);
+    assert_eq!(d.scene.object.radius, Some(0.02));
+    assert_eq!(d.scene.hand, Path::new("../urdf/parallel_gripper.urdf"));
+    assert!(d.shm.enabled);
+    assert_eq!(d.shm.config, rheograsp::shm::ShmConfig::default());
     d.validate(Path::new("<default>")).unwrap();
     let shipped = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/node.toml");
     assert_eq!(NodeConfig::load(&shipped).unwrap(), d);
@@ -72,7 +74,7 @@ fn bad_config_values_name_the_file_and_field() {
             "[channels]\ncommand_capacity = 0",
             "channels.command_capacity",
         ),
-        ("[scene]\ndimension = 4", "scene.dimension"),
+        ("[shm]\nstate_buffer = 0", "shm.state_buffer"),
         ("[trajectory]\nmax_points = 0", "trajectory.max_points"),
     ];
     for (text, field) in cases {
@@ -273,29 +275,25 @@ fn trajectories_are_validated_and_sampled_like_joint_trajectory_controller() {
 
 #[test]
 fn netns_check_accepts_only_a_lone_loopback_up_with_multicast() {
-    use rheograsp::node::netns::{check_in, NetnsError};
-    let d = tempfile::tempdir().unwrap();
-    let mk = |name: &str, flags: &str| {
-        std::fs::create_dir_all(d.path().join(name)).unwrap();
-        std::fs::write(d.path().join(name).join("flags"), flags).unwrap();
-    };
-    mk("lo", "0x1009\n"); // UP | LOOPBACK | MULTICAST
-    assert_eq!(check_in(d.path()), Ok(()));
-    mk("lo", "0x9\n");
+    use rheograsp::node::netns::{check_interfaces, interfaces, NetnsError};
+    let l = |flags: u32| vec![("lo".to_string(), flags)];
+    assert_eq!(check_interfaces(&l(0x1009)), Ok(())); // UP | LOOPBACK | MULTICAST
     assert!(matches!(
-        check_in(d.path()),
+        check_interfaces(&l(0x9)),
         Err(NetnsError::LoopbackNotReady(_))
     ));
-    mk("lo", "0x1008\n");
     assert!(matches!(
-        check_in(d.path()),
+        check_interfaces(&l(0x1008)),
         Err(NetnsError::LoopbackNotReady(_))
     ));
-    mk("lo", "0x1009\n");
-    mk("eth0", "0x1003\n");
+    let mut two = l(0x1009);
+    two.push(("eth0".into(), 0x1003));
     assert!(
-        matches!(check_in(d.path()), Err(NetnsError::OtherInterfaces(s)) if s.contains("eth0"))
+        matches!(check_interfaces(&two), Err(NetnsError::OtherInterfaces(s)) if s.contains("eth0"))
     );
+    // the real list of this process: it always has lo
+    let here = interfaces().unwrap();
+    assert!(here.iter().any(|(n, _)| n == "lo"), "{here:?}");
 }
 
 #[test]
@@ -434,4 +432,71 @@ fn physics_thread_applies_commands_counts_and_resets() {
     h.stop.store(true, std::sync::atomic::Ordering::Relaxed);
     drop(rx);
     h.thread.join().unwrap();
+}
+
+#[test]
+fn names_resolve_to_absolute_dds_topics_as_rcl_does() {
+    use rheograsp::node::ros::resolve_name;
+    use ros2_client::NodeName;
+    let node = NodeName::new("/", "rheograsp").unwrap();
+    let dds = |ns: &str, n: &str| resolve_name(ns, n).unwrap().to_dds_name("rt", &node, "");
+    assert_eq!(dds("/", "joint_states"), "rt/joint_states");
+    assert_eq!(
+        dds("/", "rheograsp/contact/left_finger"),
+        "rt/rheograsp/contact/left_finger"
+    );
+    assert_eq!(dds("/left", "joint_states"), "rt/left/joint_states");
+    assert_eq!(
+        dds("/robot/left", "rheograsp/mesh"),
+        "rt/robot/left/rheograsp/mesh"
+    );
+    assert_eq!(dds("/left", "/tf"), "rt/tf");
+    assert!(resolve_name("/", "bad name").is_err());
+}
+
+/// `rheograsp node` with a bad config exits non-zero with an error naming
+/// the file and what is wrong, before any DDS socket is opened.
+#[test]
+fn node_cli_rejects_bad_configs_by_name() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let shipped = std::fs::read_to_string(root.join("config/node.toml")).unwrap();
+    let d = tempfile::tempdir().unwrap();
+    let run = |name: &str, text: &str, extra: &[&str]| {
+        let p = d.path().join(name);
+        std::fs::write(&p, text).unwrap();
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_rheograsp"))
+            .args(["node", "--no-shm", "--config"])
+            .arg(&p)
+            .args(extra)
+            .output()
+            .unwrap();
+        (
+            out.status.code(),
+            String::from_utf8_lossy(&out.stderr).into_owned(),
+            p.display().to_string(),
+        )
+    };
+    let (code, err, p) = run(
+        "missing_urdf.toml",
+        &shipped.replace("../urdf/parallel_gripper.urdf", "no_such_hand.urdf"),
+        &[],
+    );
+    assert_eq!(code, Some(1), "{err}");
+    assert!(
+        err.contains(&p) && err.contains("no_such_hand.urdf"),
+        "{err}"
+    );
+    let (code, err, p) = run(
+        "bad_rate.toml",
+        &shipped.replace("physics_rate = 1000.0", "physics_rate = -5.0"),
+        &[],
+    );
+    assert_eq!(code, Some(1), "{err}");
+    assert!(
+        err.contains(&p) && err.contains("clock.physics_rate"),
+        "{err}"
+    );
+    let (code, err, _) = run("ok.toml", &shipped, &["--run-for=-1"]);
+    assert_eq!(code, Some(1), "{err}");
+    assert!(err.contains("--run-for"), "{err}");
 }
