@@ -13,6 +13,7 @@ pub mod compare;
 pub mod contact;
 pub mod estimate;
 pub mod fem;
+pub mod file_error;
 pub mod grasp;
 pub mod hand;
 pub mod linalg;

@@ -14,9 +14,11 @@ use std::path::Path as FsPath;
 mod common;
 
 fn scene(text: &str) -> Result<SceneSetup, SceneError> {
-    let cfg: SceneConfig = toml::from_str(text).map_err(|e| SceneError::Parse {
-        file: "test".into(),
-        message: e.to_string(),
+    let cfg: SceneConfig = toml::from_str(text).map_err(|e| {
+        SceneError::File(rheograsp::file_error::FileError::Parse {
+            file: "test".into(),
+            message: e.to_string(),
+        })
     })?;
     resolve_scene(cfg, "test.toml", FsPath::new("config/scenes"))
 }

@@ -83,13 +83,17 @@ impl Sweep {
 /// the first run).
 pub fn load_sweep(path: &Path) -> Result<Sweep, GraspError> {
     let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|source| GraspError::Io {
-        file: file.clone(),
-        source,
+    let text = std::fs::read_to_string(path).map_err(|source| {
+        GraspError::File(crate::file_error::FileError::Io {
+            file: file.clone(),
+            source,
+        })
     })?;
-    let cfg: SweepConfig = toml::from_str(&text).map_err(|e| GraspError::Parse {
-        file: file.clone(),
-        message: e.to_string(),
+    let cfg: SweepConfig = toml::from_str(&text).map_err(|e| {
+        GraspError::File(crate::file_error::FileError::Parse {
+            file: file.clone(),
+            message: e.to_string(),
+        })
     })?;
     let trial_file = path.parent().unwrap_or(Path::new(".")).join(&cfg.trial);
     let tt = std::fs::read_to_string(&trial_file).map_err(|e| {
@@ -99,9 +103,11 @@ pub fn load_sweep(path: &Path) -> Result<Sweep, GraspError> {
             format!("cannot read {}: {e}", trial_file.display()),
         )
     })?;
-    let trial_text: Value = toml::from_str(&tt).map_err(|e| GraspError::Parse {
-        file: trial_file.display().to_string(),
-        message: e.to_string(),
+    let trial_text: Value = toml::from_str(&tt).map_err(|e| {
+        GraspError::File(crate::file_error::FileError::Parse {
+            file: trial_file.display().to_string(),
+            message: e.to_string(),
+        })
     })?;
     if cfg.parameters.is_empty() {
         return Err(GraspError::field(
@@ -156,12 +162,12 @@ pub fn load_sweep(path: &Path) -> Result<Sweep, GraspError> {
 impl Sweep {
     fn resolve_value(&self, v: Value) -> Result<super::script::GraspTrial, GraspError> {
         let tf = self.trial_file.display().to_string();
-        let cfg: GraspTrialConfig =
-            v.try_into()
-                .map_err(|e: toml::de::Error| GraspError::Parse {
-                    file: tf.clone(),
-                    message: e.to_string(),
-                })?;
+        let cfg: GraspTrialConfig = v.try_into().map_err(|e: toml::de::Error| {
+            GraspError::File(crate::file_error::FileError::Parse {
+                file: tf.clone(),
+                message: e.to_string(),
+            })
+        })?;
         resolve_trial(cfg, &tf, self.trial_file.parent().unwrap_or(Path::new(".")))
     }
 }

@@ -7,20 +7,9 @@ use crate::world::WorldError;
 /// Failures of loading, building or stepping a grasp.
 #[derive(Debug, thiserror::Error)]
 pub enum GraspError {
-    #[error("{file}: cannot read: {source}")]
-    Io {
-        file: String,
-        #[source]
-        source: std::io::Error,
-    },
-    #[error("{file}: {message}")]
-    Parse { file: String, message: String },
-    #[error("{file}: field '{field}': {message}")]
-    Field {
-        file: String,
-        field: String,
-        message: String,
-    },
+    /// The file: unreadable, bad TOML (line and column), or a bad field.
+    #[error(transparent)]
+    File(#[from] crate::file_error::FileError),
     #[error("{file}: hand: {source}")]
     Hand {
         file: String,
@@ -43,10 +32,10 @@ pub enum GraspError {
 
 impl GraspError {
     pub(crate) fn field(file: &str, field: &str, message: impl Into<String>) -> Self {
-        GraspError::Field {
+        GraspError::File(crate::file_error::FileError::Field {
             file: file.to_string(),
             field: field.to_string(),
             message: message.into(),
-        }
+        })
     }
 }

@@ -193,20 +193,9 @@ pub struct SceneConfig {
 /// Errors in a scene file; each names the file and the field.
 #[derive(Debug, thiserror::Error)]
 pub enum SceneError {
-    #[error("{file}: cannot read: {source}")]
-    Io {
-        file: String,
-        #[source]
-        source: std::io::Error,
-    },
-    #[error("{file}: {message}")]
-    Parse { file: String, message: String },
-    #[error("{file}: field '{field}': {message}")]
-    Field {
-        file: String,
-        field: String,
-        message: String,
-    },
+    /// The file: unreadable, bad TOML (line and column), or a bad field.
+    #[error(transparent)]
+    File(#[from] crate::file_error::FileError),
     #[error("{file}: {source}")]
     Instrument {
         file: String,
@@ -334,24 +323,30 @@ pub fn resolve_material(
             field: field.to_string(),
             source,
         },
-        MaterialConfigError::Field { field: f, message } => SceneError::Field {
-            file: file.to_string(),
-            field: format!("{field}.{f}"),
-            message,
-        },
+        MaterialConfigError::Field { field: f, message } => {
+            SceneError::File(crate::file_error::FileError::Field {
+                file: file.to_string(),
+                field: format!("{field}.{f}"),
+                message,
+            })
+        }
     })
 }
 
 /// Reads and resolves a scene file.
 pub fn load_scene(path: &FsPath) -> Result<SceneSetup, SceneError> {
     let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|source| SceneError::Io {
-        file: file.clone(),
-        source,
+    let text = std::fs::read_to_string(path).map_err(|source| {
+        SceneError::File(crate::file_error::FileError::Io {
+            file: file.clone(),
+            source,
+        })
     })?;
-    let config: SceneConfig = toml::from_str(&text).map_err(|e| SceneError::Parse {
-        file: file.clone(),
-        message: e.to_string(),
+    let config: SceneConfig = toml::from_str(&text).map_err(|e| {
+        SceneError::File(crate::file_error::FileError::Parse {
+            file: file.clone(),
+            message: e.to_string(),
+        })
     })?;
     resolve_scene(config, &file, path.parent().unwrap_or(FsPath::new(".")))
 }
@@ -362,10 +357,12 @@ pub fn resolve_scene(
     file: &str,
     base: &FsPath,
 ) -> Result<SceneSetup, SceneError> {
-    let fe = |field: &str, message: String| SceneError::Field {
-        file: file.to_string(),
-        field: field.to_string(),
-        message,
+    let fe = |field: &str, message: String| {
+        SceneError::File(crate::file_error::FileError::Field {
+            file: file.to_string(),
+            field: field.to_string(),
+            message,
+        })
     };
     let mesh_err = |message: String| SceneError::Mesh {
         file: file.to_string(),

@@ -48,20 +48,9 @@ use std::path::{Path as FsPath, PathBuf};
 /// Errors of a 3D scene (file, field, run, output).
 #[derive(Debug, thiserror::Error)]
 pub enum Scene3dError {
-    #[error("{file}: cannot read: {source}")]
-    Io {
-        file: String,
-        #[source]
-        source: std::io::Error,
-    },
-    #[error("{file}: {message}")]
-    Parse { file: String, message: String },
-    #[error("{file}: field '{field}': {message}")]
-    Field {
-        file: String,
-        field: String,
-        message: String,
-    },
+    /// The file: unreadable, bad TOML (line and column), or a bad field.
+    #[error(transparent)]
+    File(#[from] crate::file_error::FileError),
     #[error("{file}: {source}")]
     Instrument {
         file: String,
@@ -286,13 +275,17 @@ impl Scene3dSetup {
 /// switch between [`super::run_scene_file`] and [`run_scene3d_file`]).
 pub fn is_scene3d_file(path: &FsPath) -> Result<bool, Scene3dError> {
     let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|source| Scene3dError::Io {
-        file: file.clone(),
-        source,
+    let text = std::fs::read_to_string(path).map_err(|source| {
+        Scene3dError::File(crate::file_error::FileError::Io {
+            file: file.clone(),
+            source,
+        })
     })?;
-    let v: toml::Table = toml::from_str(&text).map_err(|e| Scene3dError::Parse {
-        file,
-        message: e.to_string(),
+    let v: toml::Table = toml::from_str(&text).map_err(|e| {
+        Scene3dError::File(crate::file_error::FileError::Parse {
+            file,
+            message: e.to_string(),
+        })
     })?;
     Ok(v.get("dimension").and_then(|d| d.as_integer()) == Some(3))
 }
@@ -300,13 +293,17 @@ pub fn is_scene3d_file(path: &FsPath) -> Result<bool, Scene3dError> {
 /// Loads and resolves a 3D scene file (material presets/files relative to it).
 pub fn load_scene3d(path: &FsPath) -> Result<Scene3dSetup, Scene3dError> {
     let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|source| Scene3dError::Io {
-        file: file.clone(),
-        source,
+    let text = std::fs::read_to_string(path).map_err(|source| {
+        Scene3dError::File(crate::file_error::FileError::Io {
+            file: file.clone(),
+            source,
+        })
     })?;
-    let cfg: Scene3dConfig = toml::from_str(&text).map_err(|e| Scene3dError::Parse {
-        file: file.clone(),
-        message: e.to_string(),
+    let cfg: Scene3dConfig = toml::from_str(&text).map_err(|e| {
+        Scene3dError::File(crate::file_error::FileError::Parse {
+            file: file.clone(),
+            message: e.to_string(),
+        })
     })?;
     let base = path.parent().unwrap_or(FsPath::new("."));
     resolve_scene3d(cfg, &file, base)
@@ -318,10 +315,12 @@ pub fn resolve_scene3d(
     file: &str,
     base: &FsPath,
 ) -> Result<Scene3dSetup, Scene3dError> {
-    let fe = |field: &str, message: String| Scene3dError::Field {
-        file: file.to_string(),
-        field: field.to_string(),
-        message,
+    let fe = |field: &str, message: String| {
+        Scene3dError::File(crate::file_error::FileError::Field {
+            file: file.to_string(),
+            field: field.to_string(),
+            message,
+        })
     };
     if cfg.dimension != 3 {
         return Err(fe(

@@ -193,20 +193,9 @@ impl Default for OutputConfig {
 /// Errors in a trial file; each names the file and the field.
 #[derive(Debug, thiserror::Error)]
 pub enum TrialError {
-    #[error("{file}: cannot read: {source}")]
-    Io {
-        file: String,
-        #[source]
-        source: std::io::Error,
-    },
-    #[error("{file}: {message}")]
-    Parse { file: String, message: String },
-    #[error("{file}: field '{field}': {message}")]
-    Field {
-        file: String,
-        field: String,
-        message: String,
-    },
+    /// The file: unreadable, bad TOML (line and column), or a bad field.
+    #[error(transparent)]
+    File(#[from] crate::file_error::FileError),
     #[error("{file}: [material]: {source}")]
     Preset {
         file: String,
@@ -233,23 +222,27 @@ pub struct ResolvedTrial {
 /// Reads and validates a trial file.
 pub fn load_trial(path: &Path) -> Result<ResolvedTrial, TrialError> {
     let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|source| TrialError::Io {
-        file: file.clone(),
-        source,
+    let text = std::fs::read_to_string(path).map_err(|source| {
+        TrialError::File(crate::file_error::FileError::Io {
+            file: file.clone(),
+            source,
+        })
     })?;
-    let config: TrialConfig = toml::from_str(&text).map_err(|e| TrialError::Parse {
-        file: file.clone(),
-        message: e.to_string(),
+    let config: TrialConfig = toml::from_str(&text).map_err(|e| {
+        TrialError::File(crate::file_error::FileError::Parse {
+            file: file.clone(),
+            message: e.to_string(),
+        })
     })?;
     resolve(config, &file, path.parent().unwrap_or(Path::new(".")))
 }
 
 fn field_err(file: &str, field: &str, message: String) -> TrialError {
-    TrialError::Field {
+    TrialError::File(crate::file_error::FileError::Field {
         file: file.to_string(),
         field: field.to_string(),
         message,
-    }
+    })
 }
 
 fn positive(file: &str, field: &str, v: f64, unit: &str) -> Result<(), TrialError> {

@@ -118,11 +118,13 @@ pub fn build_model_3d(trial: &ResolvedTrial) -> Result<FeModel<3>, RunError> {
 /// Builds the FE model of a trial (density = mass / (area · thickness)).
 pub fn build_model(trial: &ResolvedTrial) -> Result<FeModel<2>, RunError> {
     if trial.config.object.dimension != 2 {
-        return Err(RunError::Trial(TrialError::Field {
-            file: trial.file.clone(),
-            field: "object.dimension".into(),
-            message: "this is a 3D trial; use the 3D runner".into(),
-        }));
+        return Err(RunError::Trial(TrialError::File(
+            crate::file_error::FileError::Field {
+                file: trial.file.clone(),
+                field: "object.dimension".into(),
+                message: "this is a 3D trial; use the 3D runner".into(),
+            },
+        )));
     }
     let mesh = build_mesh(trial)?;
     let area = mesh.measure();

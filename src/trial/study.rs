@@ -71,20 +71,20 @@ pub struct StudyFile {
 }
 
 fn perr(file: &str, e: impl std::fmt::Display) -> RunError {
-    RunError::Trial(TrialError::Parse {
+    RunError::Trial(TrialError::File(crate::file_error::FileError::Parse {
         file: file.to_string(),
         message: e.to_string(),
-    })
+    }))
 }
 
 /// Runs a study file and writes its outputs into `out`.
 pub fn run_study_file(path: &Path, out: &Path) -> Result<(Value, Vec<PathBuf>), RunError> {
     let file = path.display().to_string();
     let text = std::fs::read_to_string(path).map_err(|source| {
-        RunError::Trial(TrialError::Io {
+        RunError::Trial(TrialError::File(crate::file_error::FileError::Io {
             file: file.clone(),
             source,
-        })
+        }))
     })?;
     let study: StudyFile = toml::from_str(&text).map_err(|e| perr(&file, e))?;
     let base = path.parent().unwrap_or(Path::new("."));
