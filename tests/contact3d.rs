@@ -552,8 +552,44 @@ fn shipped_scenes_load_and_one_runs_with_outputs() {
         }
     }
     assert!(n >= 2);
-    let run = run_scene3d_file(&dir.join("ball-press-slab.toml")).unwrap();
-    assert!(run.result.onset[0].is_some());
+    let file = dir.join("ball-press-slab.toml");
+    let run = run_scene3d_file(&file).unwrap();
+    // the onset, predicted from the file's geometry: the ball's lowest
+    // point z_c(t) − R (first path segment, linear) reaches the slab's top
+    let cfg: toml::Table = toml::from_str(&std::fs::read_to_string(&file).unwrap()).unwrap();
+    let inst = &cfg["instruments"].as_array().unwrap()[0];
+    let radius = inst["radius"].as_float().unwrap();
+    let wps = inst["path"]["waypoints"].as_array().unwrap();
+    let wp = |i: usize, k: usize| wps[i].as_array().unwrap()[k].as_float().unwrap();
+    let top = cfg["object"]["height"].as_float().unwrap();
+    let (t0, z0, t1, z1) = (wp(0, 0), wp(0, 3), wp(1, 0), wp(1, 3));
+    let t_touch = t0 + (z0 - radius - top) / (z0 - z1) * (t1 - t0);
+    let dt = cfg["scene"]["dt"].as_float().unwrap();
+    let on = run.result.onset[0].unwrap();
+    eprintln!("ball-press-slab: onset {on} s, predicted {t_touch} s");
+    assert!(
+        on >= t_touch - 1e-9 && on < t_touch + dt + 1e-9,
+        "onset {on} s, predicted {t_touch} s (step {dt} s)"
+    );
+    // nothing sinks into the ball (1 µm) and the slab is in quasi-static
+    // balance: ball force + bottom reaction ≈ 0 along z (0.2 % of the peak)
+    let r = &run.result;
+    assert!(r.max_penetration < 1e-6, "{}", r.max_penetration);
+    let peak = r
+        .instrument_forces
+        .iter()
+        .map(|f| f[0][2].abs())
+        .fold(0.0, f64::max);
+    assert!(peak > 0.0);
+    for (k, f) in r.instrument_forces.iter().enumerate() {
+        assert!(
+            (f[0][2] + r.bottom_force[k]).abs() <= 2e-3 * peak,
+            "t = {}: ball {} N, bottom {} N",
+            r.t[k],
+            f[0][2],
+            r.bottom_force[k]
+        );
+    }
     eprintln!("ball-press-slab: {}", run.summary["contact"]);
     eprintln!("ball-press-slab wall {} s", run.result.wall_time);
     let out = tempfile::tempdir().unwrap();
