@@ -495,6 +495,125 @@ fn grasp_bag_reads_back() {
         let nw = (fw[0].powi(2) + fw[1].powi(2) + fw[2].powi(2)).sqrt();
         assert!((n - nw).abs() <= 1e-12 * (1.0 + nw));
     }
+    check_grasp_bag_with_rosbags(&bag_dir, &bytes, &run);
+}
+
+/// The grasp bag read by an implementation no one here wrote: the PyPI
+/// `rosbags` package opens the bag folder (metadata.yaml + MCAP), decodes
+/// every message with the ros2msg definitions stored in the bag, re-encodes
+/// each to the stored bytes exactly, and returns the /joint_states
+/// positions and the left finger's wrench force, which must equal the run's
+/// samples. Outside CI a missing `rosbags` skips with a note; under CI=true
+/// it fails (`.ci/run` installs it).
+fn check_grasp_bag_with_rosbags(
+    bag_dir: &std::path::Path,
+    mcap_bytes: &[u8],
+    run: &rheograsp::grasp::script::GraspRun,
+) {
+    use std::process::Command;
+    let in_ci = std::env::var("CI").map(|v| v == "true").unwrap_or(false);
+    let probe = Command::new("python3")
+        .args(["-c", "import rosbags.highlevel"])
+        .output();
+    if !matches!(&probe, Ok(o) if o.status.success()) {
+        assert!(!in_ci, "CI=true but the PyPI package `rosbags` is missing");
+        eprintln!("skipping the rosbags check (pip install rosbags)");
+        return;
+    }
+    const SCRIPT: &str = r#"
+import json, sys
+from pathlib import Path
+from rosbags.highlevel import AnyReader
+out = {"count": 0, "types": [], "positions": [], "left_force": []}
+types = set()
+with AnyReader([Path(sys.argv[1])]) as reader:
+    for conn, stamp, raw in reader.messages():
+        msg = reader.deserialize(raw, conn.msgtype)
+        again = reader.typestore.serialize_cdr(msg, conn.msgtype, little_endian=True)
+        if bytes(again) != bytes(raw):
+            sys.exit(f"{conn.topic} at {stamp}: re-encoded bytes differ")
+        out["count"] += 1
+        types.add(conn.msgtype)
+        if conn.topic == "/joint_states":
+            out["positions"].append([float(x) for x in msg.position])
+        if conn.topic == "/rheograsp/contact/left_finger":
+            f = msg.wrench.force
+            out["left_force"].append([f.x, f.y, f.z])
+out["types"] = sorted(types)
+print(json.dumps(out))
+"#;
+    let o = Command::new("python3")
+        .arg("-c")
+        .arg(SCRIPT)
+        .arg(bag_dir)
+        .output()
+        .expect("python3 runs");
+    assert!(
+        o.status.success(),
+        "rosbags: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let got: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let n_mcap = mcap::MessageStream::new(mcap_bytes).unwrap().count();
+    assert_eq!(got["count"].as_u64().unwrap() as usize, n_mcap);
+    let types: Vec<&str> = got["types"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|t| t.as_str().unwrap())
+        .collect();
+    for t in [
+        "sensor_msgs/msg/JointState",
+        "geometry_msgs/msg/WrenchStamped",
+        "visualization_msgs/msg/Marker",
+        "sensor_msgs/msg/PointCloud2",
+        "tf2_msgs/msg/TFMessage",
+        "rosgraph_msgs/msg/Clock",
+    ] {
+        assert!(types.contains(&t), "{t} not in {types:?}");
+    }
+    let pos = got["positions"].as_array().unwrap();
+    assert_eq!(pos.len(), run.samples.len());
+    for (p, s) in pos.iter().zip(&run.samples) {
+        let p: Vec<f64> = p
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect();
+        // equal to the last bit but for serde_json's float parsing, which is
+        // not correctly rounded (an ulp off at most)
+        assert_eq!(p.len(), s.joint_positions.len());
+        for (a, b) in p.iter().zip(&s.joint_positions) {
+            assert!((a - b).abs() <= 4.0 * f64::EPSILON * b.abs(), "{a} vs {b}");
+        }
+    }
+    // the left finger frame is the world frame turned by π about x (the
+    // gripper points down): |F| is the world one
+    let il = run
+        .contact_links
+        .iter()
+        .position(|l| l == "left_finger")
+        .unwrap();
+    let lf = got["left_force"].as_array().unwrap();
+    assert_eq!(lf.len(), run.samples.len());
+    for (f, s) in lf.iter().zip(&run.samples) {
+        let n = f
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap().powi(2))
+            .sum::<f64>()
+            .sqrt();
+        let fw = s.link_forces[il];
+        let nw = (fw[0].powi(2) + fw[1].powi(2) + fw[2].powi(2)).sqrt();
+        assert!((n - nw).abs() <= 1e-12 * (1.0 + nw), "{n} vs {nw}");
+    }
+    eprintln!(
+        "rosbags read {} messages of {} types back",
+        got["count"],
+        types.len()
+    );
 }
 
 #[test]
