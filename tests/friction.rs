@@ -418,14 +418,7 @@ fn world_block_on_tilted_plate_2d_sticks_below_slides_above_tan_theta() {
         0.3,
     );
     println!("2D stick: {s:?}");
-    let free = 0.5 * G * th_stick.sin() * 0.3f64.powi(2);
-    assert!(
-        s.slide.abs() < 1e-3 * free,
-        "sticking block slid {} m (free fall along the plate {free} m)",
-        s.slide
-    );
-    assert!(s.contacts > 0 && s.slipping == 0, "{s:?}");
-    assert!((s.normal_ratio - 1.0).abs() < 0.01, "{s:?}");
+    assert_sticks(&s, th_stick, 0.3);
     // tan θ = 0.7 > μ: slides at g (sin θ − μ cos θ)
     let th = 0.7f64.atan();
     let r = tilted_run(
@@ -438,13 +431,7 @@ fn world_block_on_tilted_plate_2d_sticks_below_slides_above_tan_theta() {
         0.3,
     );
     println!("2D slide: {r:?}");
-    let a = G * (th.sin() - mu * th.cos());
-    assert!(
-        (r.accel - a).abs() < 0.03 * a,
-        "a = {} m/s², closed form {a}",
-        r.accel
-    );
-    assert!(r.contacts > 0 && r.slipping == r.contacts, "{r:?}");
+    assert_slides(&r, th, mu);
     assert!(r.all_slip_steps > 200, "{r:?}");
     assert!(r.cone_error < 1e-6, "Σ|f_t| vs μ Σ f_n: {}", r.cone_error);
     assert!((r.normal_ratio - 1.0).abs() < 0.01, "{r:?}");
@@ -468,14 +455,7 @@ fn world_block_on_tilted_plate_3d_sticks_below_slides_above_tan_theta() {
         0.25,
     );
     println!("3D stick: {s:?}");
-    let free = 0.5 * G * th_stick.sin() * 0.25f64.powi(2);
-    assert!(
-        s.slide.abs() < 1e-3 * free,
-        "sticking block slid {} m",
-        s.slide
-    );
-    assert!(s.contacts > 0 && s.slipping == 0, "{s:?}");
-    assert!((s.normal_ratio - 1.0).abs() < 0.01, "{s:?}");
+    assert_sticks(&s, th_stick, 0.25);
     let th = 0.6f64.atan();
     let r = tilted_run(
         block_3d(0.02, 0.02, 0.01, [4, 4, 2]),
@@ -487,13 +467,7 @@ fn world_block_on_tilted_plate_3d_sticks_below_slides_above_tan_theta() {
         0.25,
     );
     println!("3D slide: {r:?}");
-    let a = G * (th.sin() - mu * th.cos());
-    assert!(
-        (r.accel - a).abs() < 0.03 * a,
-        "a = {} m/s², closed form {a}",
-        r.accel
-    );
-    assert!(r.contacts > 0 && r.slipping == r.contacts, "{r:?}");
+    assert_slides(&r, th, mu);
     assert!(r.cone_error < 1e-6, "Σ|f_t| vs μ Σ f_n: {}", r.cone_error);
     assert!((r.normal_ratio - 1.0).abs() < 0.01, "{r:?}");
 }
@@ -612,6 +586,27 @@ fn world_tilted_plate_kkt_path_matches_closed_form() {
         0.2,
     );
     println!("KKT slide: {r:?}");
+    assert_slides(&r, th, mu);
+    assert!(r.cone_error < 1e-6, "Σ|f_t| vs μ Σ f_n: {}", r.cone_error);
+}
+
+/// A block that sticks (tan θ < μ): it moved less than 1e-3 of the free
+/// slide ½ g sin θ t², every contact sticks, the normal force carries
+/// m g cos θ (1 %).
+fn assert_sticks(s: &Tilt, th: f64, t_end: f64) {
+    let free = 0.5 * G * th.sin() * t_end.powi(2);
+    assert!(
+        s.slide.abs() < 1e-3 * free,
+        "sticking block slid {} m (free slide along the plate {free} m)",
+        s.slide
+    );
+    assert!(s.contacts > 0 && s.slipping == 0, "{s:?}");
+    assert!((s.normal_ratio - 1.0).abs() < 0.01, "{s:?}");
+}
+
+/// A block that slides (tan θ > μ): its acceleration is the closed form
+/// g (sin θ − μ cos θ) within 3 %, and every contact slips at the end.
+fn assert_slides(r: &Tilt, th: f64, mu: f64) {
     let a = G * (th.sin() - mu * th.cos());
     assert!(
         (r.accel - a).abs() < 0.03 * a,
@@ -619,7 +614,6 @@ fn world_tilted_plate_kkt_path_matches_closed_form() {
         r.accel
     );
     assert!(r.contacts > 0 && r.slipping == r.contacts, "{r:?}");
-    assert!(r.cone_error < 1e-6, "Σ|f_t| vs μ Σ f_n: {}", r.cone_error);
 }
 
 /// What a squeeze-and-pull run measured.
