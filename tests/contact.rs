@@ -537,9 +537,8 @@ fn shipped_scenes_balance_energy() {
             "{name}: history ends at {}",
             en.t[last]
         );
-        let bal = |k: usize| {
-            en.work[k] + en.work_gravity[k] - en.spring[k] - en.dissipated[k] - en.kinetic[k]
-        };
+        let series = en.series();
+        let bal = |k: usize| series.balance(k);
         // with gravity the object first sags freely onto its support before
         // any instrument moves; backward Euler damps that free dynamics
         // numerically (energy the model's dashpots do not see), so the
@@ -580,29 +579,18 @@ fn shipped_scenes_balance_energy() {
         cuts.push(dur);
         cuts.sort_by(|a, b| a.partial_cmp(b).unwrap());
         cuts.dedup_by(|a, b| (*a - *b).abs() < 1e-9);
-        let mut k0 = k_start;
-        for c in cuts {
-            let k1 = en.t.iter().position(|&t| t >= c - 1e-9).unwrap();
-            if k1 <= k0 {
-                continue;
-            }
-            let d = |v: &[f64]| v[k1] - v[k0];
-            let phase_scale = d(&en.work)
-                .abs()
-                .max(d(&en.dissipated))
-                .max(d(&en.spring).abs())
-                .max(d(&en.work_gravity).abs());
-            let imb = bal(k1) - bal(k0);
+        for ph in series.phases(&cuts, k_start) {
+            let (imb, phase_scale) = (ph.imbalance, ph.scale);
             println!(
                 "  phase {:.2}–{:.2} s: imbalance {:.2e} of {phase_scale:.3e} J",
-                en.t[k0],
-                en.t[k1],
+                ph.t0,
+                ph.t1,
                 imb / phase_scale.max(1e-300)
             );
             // 1 % per phase; 2.5 % for phases shorter than 2 s (a 1 s
             // retraction is 10 steps on the long scenes' 0.1 s step, where
             // the contact loss inside a step costs up to 1.1 %)
-            let tol = if en.t[k1] - en.t[k0] < 2.0 - 1e-9 {
+            let tol = if ph.t1 - ph.t0 < 2.0 - 1e-9 {
                 0.025
             } else {
                 0.01
@@ -610,10 +598,9 @@ fn shipped_scenes_balance_energy() {
             assert!(
                 imb.abs() <= tol * phase_scale.max(1e-3 * scale),
                 "{name}, phase {}–{} s: imbalance {imb:.3e} of {phase_scale:.3e} J",
-                en.t[k0],
-                en.t[k1]
+                ph.t0,
+                ph.t1
             );
-            k0 = k1;
         }
     }
 }
@@ -638,6 +625,19 @@ struct Energy2d {
     branch_end: Vec<f64>,
     /// Largest |branch stress component| over the run (Pa).
     branch_max: f64,
+}
+
+impl Energy2d {
+    fn series(&self) -> common::EnergySeries<'_> {
+        common::EnergySeries {
+            t: &self.t,
+            work: &self.work,
+            work_gravity: &self.work_gravity,
+            spring: &self.spring,
+            dissipated: &self.dissipated,
+            kinetic: &self.kinetic,
+        }
+    }
 }
 
 /// Reconstructs the energies of a scene run whose steps all end on its

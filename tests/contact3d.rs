@@ -856,9 +856,8 @@ fn shipped_3d_scenes_balance_energy() {
         let name = file.file_name().unwrap().to_string_lossy().into_owned();
         let en = run_energy_3d(&file, 0.02);
         let last = en.work.len() - 1;
-        let bal = |k: usize| {
-            en.work[k] + en.work_gravity[k] - en.spring[k] - en.dissipated[k] - en.kinetic[k]
-        };
+        let series = en.series();
+        let bal = |k: usize| series.balance(k);
         let scale = en.work[last].abs().max(en.dissipated[last]);
         println!(
             "{name}: {last} steps, W {:.4e} J, W_g {:.2e} J, spring {:.4e} J, dissipated {:.4e} J, kinetic {:.1e} J, imbalance {:.2e}, branch reconstruction {:.1e}",
@@ -881,7 +880,8 @@ fn shipped_3d_scenes_balance_energy() {
             "{name}: imbalance {:.3e} of {scale:.3e} J",
             bal(last)
         );
-        for (t0, t1, imb, phase_scale) in phase_imbalances(&en, &en.cuts) {
+        for ph in series.phases(&en.cuts, 0) {
+            let (t0, t1, imb, phase_scale) = (ph.t0, ph.t1, ph.imbalance, ph.scale);
             println!(
                 "  phase {t0:.2}–{t1:.2} s: imbalance {:.2e} of {phase_scale:.3e} J",
                 imb / phase_scale.max(1e-300)
@@ -895,9 +895,10 @@ fn shipped_3d_scenes_balance_energy() {
             // second order of the work quadrature: the retraction phase
             let coarse = run_energy_3d(&file, 0.05);
             let worst = |e: &Energy3d| {
-                phase_imbalances(e, &e.cuts)
+                e.series()
+                    .phases(&e.cuts, 0)
                     .iter()
-                    .map(|p| (p.2 / p.3).abs())
+                    .map(|p| (p.imbalance / p.scale).abs())
                     .fold(0.0, f64::max)
             };
             let (a, b) = (worst(&coarse), worst(&en));
@@ -906,29 +907,6 @@ fn shipped_3d_scenes_balance_energy() {
             assert!((1.5..=2.5).contains(&order), "order {order}");
         }
     }
-}
-
-/// (t0, t1, imbalance, scale) of each phase between `cuts`.
-fn phase_imbalances(en: &Energy3d, cuts: &[f64]) -> Vec<(f64, f64, f64, f64)> {
-    let bal = |k: usize| {
-        en.work[k] + en.work_gravity[k] - en.spring[k] - en.dissipated[k] - en.kinetic[k]
-    };
-    let mut out = Vec::new();
-    let mut k0 = 0;
-    for &c in cuts {
-        let k1 = en.t.iter().position(|&t| t >= c - 1e-9).unwrap();
-        if k1 <= k0 {
-            continue;
-        }
-        let d = |v: &[f64]| v[k1] - v[k0];
-        let phase_scale = d(&en.work)
-            .abs()
-            .max(d(&en.dissipated))
-            .max(d(&en.spring).abs());
-        out.push((en.t[k0], en.t[k1], bal(k1) - bal(k0), phase_scale));
-        k0 = k1;
-    }
-    out
 }
 
 /// Runs a shipped 3D scene through its World at a fixed step `h` and
@@ -1017,6 +995,19 @@ struct Energy3d {
     branch_err: f64,
     /// Phase boundaries (waypoint times and the end).
     cuts: Vec<f64>,
+}
+
+impl Energy3d {
+    fn series(&self) -> common::EnergySeries<'_> {
+        common::EnergySeries {
+            t: &self.t,
+            work: &self.work,
+            work_gravity: &self.work_gravity,
+            spring: &self.spring,
+            dissipated: &self.dissipated,
+            kinetic: &self.kinetic,
+        }
+    }
 }
 
 /// Per tetrahedron (reference geometry, Cauchy strain, Voigt

@@ -367,3 +367,64 @@ pub fn interpolate_2d(model: &FeModel<2>, u: &[f64], p: [f64; 2]) -> Option<[f64
     }
     None
 }
+
+/// The energy terms of a contact run, one entry per step end (J): what the
+/// energy-balance tests reconstruct from a displacement history.
+pub struct EnergySeries<'a> {
+    pub t: &'a [f64],
+    /// Work of the instruments on the object up to t.
+    pub work: &'a [f64],
+    /// Work of gravity up to t.
+    pub work_gravity: &'a [f64],
+    /// Energy in the Maxwell springs at t.
+    pub spring: &'a [f64],
+    /// Dissipated by the dashpots up to t.
+    pub dissipated: &'a [f64],
+    /// Kinetic energy at t.
+    pub kinetic: &'a [f64],
+}
+
+/// One phase of an energy balance.
+#[derive(Debug, Clone, Copy)]
+pub struct PhaseBalance {
+    pub t0: f64,
+    pub t1: f64,
+    /// Change of W + W_g − spring − dissipated − kinetic over the phase (J).
+    pub imbalance: f64,
+    /// The largest |change| of W, dissipated, spring, W_g over the phase (J).
+    pub scale: f64,
+}
+
+impl EnergySeries<'_> {
+    /// W + W_g − spring − dissipated − kinetic at step end k (J).
+    pub fn balance(&self, k: usize) -> f64 {
+        self.work[k] + self.work_gravity[k] - self.spring[k] - self.dissipated[k] - self.kinetic[k]
+    }
+
+    /// The phases from step end `k_start` to each of `cuts` (sorted times;
+    /// empty phases skipped).
+    pub fn phases(&self, cuts: &[f64], k_start: usize) -> Vec<PhaseBalance> {
+        let mut out = Vec::new();
+        let mut k0 = k_start;
+        for &c in cuts {
+            let k1 = self.t.iter().position(|&t| t >= c - 1e-9).unwrap();
+            if k1 <= k0 {
+                continue;
+            }
+            let d = |v: &[f64]| v[k1] - v[k0];
+            let scale = d(self.work)
+                .abs()
+                .max(d(self.dissipated))
+                .max(d(self.spring).abs())
+                .max(d(self.work_gravity).abs());
+            out.push(PhaseBalance {
+                t0: self.t[k0],
+                t1: self.t[k1],
+                imbalance: self.balance(k1) - self.balance(k0),
+                scale,
+            });
+            k0 = k1;
+        }
+        out
+    }
+}
