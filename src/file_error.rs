@@ -51,3 +51,48 @@ pub fn read_text(path: &Path) -> Result<String, FileError> {
         source,
     })
 }
+
+/// Parses `text` (the contents of `file`) as TOML into `T`; syntax and type
+/// errors become [`FileError::Parse`] with toml's line and column.
+pub fn parse_toml<T: serde::de::DeserializeOwned>(file: &str, text: &str) -> Result<T, FileError> {
+    toml::from_str(text).map_err(|e| FileError::Parse {
+        file: file.to_string(),
+        message: e.to_string(),
+    })
+}
+
+/// Reads and parses the TOML file at `path` into `T` ([`read_text`] then
+/// [`parse_toml`]).
+pub fn load_toml<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T, FileError> {
+    parse_toml(&path.display().to_string(), &read_text(path)?)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[derive(Debug, serde::Deserialize)]
+    #[serde(deny_unknown_fields)]
+    struct T {
+        #[allow(dead_code)]
+        a: f64,
+    }
+
+    #[test]
+    fn parse_errors_name_the_file_and_line() {
+        let e = parse_toml::<T>("x.toml", "a = 1.0\nb = 2\n").unwrap_err();
+        let s = e.to_string();
+        assert!(s.starts_with("x.toml: "), "{s}");
+        assert!(s.contains("line 2"), "{s}");
+        assert!(s.contains("unknown field `b`"), "{s}");
+    }
+
+    #[test]
+    fn missing_file_is_an_io_error_naming_it() {
+        let e = load_toml::<T>(Path::new("/nonexistent/y.toml")).unwrap_err();
+        assert!(matches!(e, FileError::Io { .. }));
+        assert!(e
+            .to_string()
+            .starts_with("/nonexistent/y.toml: cannot read"));
+    }
+}

@@ -287,3 +287,75 @@ sample_interval = 0.5
     println!("peak {peak:.6} N, k σ₁(t_p) = {calc:.6} N");
     assert!((peak - calc).abs() < 1e-3 * calc, "peak {peak} vs {calc}");
 }
+
+/// `[scene]` is one table for 2D and 3D scenes: the defaults are the ones
+/// its field docs give (written out here from the docs), a file with only
+/// `duration` parses to them, ranges are checked, and a 3D scene that sets
+/// a 2D-only field is rejected naming it.
+#[test]
+fn scene_settings_defaults_ranges_and_2d_only_fields() {
+    use rheograsp::scene::{KappaRule, SceneSettings};
+    let d = SceneSettings::default();
+    assert_eq!(d.duration, 1.0);
+    assert_eq!(d.dt, None);
+    assert_eq!(d.dt_min, 1e-4);
+    assert!(d.fix_bottom && d.switching);
+    assert_eq!(d.kappa_rule, KappaRule::AllLost);
+    assert_eq!(d.release_force, 0.0);
+    assert_eq!(d.max_iterations, 30);
+    assert_eq!(
+        d.layering(),
+        rheograsp::contact::layers::LayerMode::Separate
+    );
+    assert!(d.validate().is_ok() && d.reject_2d_only().is_ok());
+    let parsed: SceneSettings = toml::from_str("duration = 1.0").unwrap();
+    assert_eq!(parsed, d);
+    for (bad, field) in [
+        (
+            SceneSettings {
+                duration: 0.0,
+                ..d.clone()
+            },
+            "scene.duration",
+        ),
+        (
+            SceneSettings {
+                dt: Some(f64::NAN),
+                ..d.clone()
+            },
+            "scene.dt",
+        ),
+        (
+            SceneSettings {
+                release_force: -1.0,
+                ..d.clone()
+            },
+            "scene.release_force",
+        ),
+        (
+            SceneSettings {
+                max_iterations: 1,
+                ..d.clone()
+            },
+            "scene.max_iterations",
+        ),
+    ] {
+        assert_eq!(bad.validate().unwrap_err().0, field);
+    }
+    // a 3D scene file with a 2D-only field
+    let dir = tempfile::tempdir().unwrap();
+    let shipped =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("config/scenes3d/box-push-sweets1-slab.toml");
+    let text = std::fs::read_to_string(&shipped).unwrap();
+    assert!(text.contains("[scene]"));
+    let bad = text.replacen("[scene]", "[scene]\nlayering = \"conforming\"", 1);
+    let file = dir.path().join("bad3d.toml");
+    std::fs::write(&file, bad).unwrap();
+    let e = rheograsp::scene::run3d::load_scene3d(&file)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("bad3d.toml") && e.contains("scene.layering") && e.contains("2D only"),
+        "{e}"
+    );
+}

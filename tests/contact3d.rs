@@ -8,8 +8,9 @@ use rheograsp::material::MaterialPresets;
 use rheograsp::mesh::box3d::box_tets;
 use rheograsp::scene::run3d::{
     is_scene3d_file, load_scene3d, run_scene3d, run_scene3d_file, write_scene3d_outputs,
-    Scene3dSettings, Scene3dSetup,
+    Scene3dSetup,
 };
+use rheograsp::scene::SceneSettings;
 use rheograsp::trial::protocol::{
     run_protocol, IntegratorKind, IntegratorSettings, ProtocolSpec, PushMode,
 };
@@ -316,7 +317,7 @@ fn flat_box_push_reproduces_constrained_top_protocol() {
             wp(tp + th + 2.0, c),
         ],
     );
-    let settings = Scene3dSettings {
+    let settings = SceneSettings {
         duration: tp + th + 10.0, // recovery long enough to settle (τ_unload ≤ 1.4 s)
         dt: Some(dt),
         dt_min: dt,
@@ -467,7 +468,7 @@ fn ball_setup(offset: Vector3<f64>) -> Scene3dSetup {
     )
     .unwrap();
     let inst = Instrument3::new("ball", spec, path, None).unwrap();
-    let settings = Scene3dSettings {
+    let settings = SceneSettings {
         duration: 6.0,
         dt: Some(0.05),
         ..Default::default()
@@ -727,10 +728,9 @@ fn unloading_rule_switches_at_retraction_and_green_strain_runs() {
 fn ball_contact_forces_equal_prescribing_the_touched_nodes() {
     use rheograsp::fem::Trajectory;
     use rheograsp::scenario::scene::{scene_clock, scene_world};
-    use rheograsp::scene::run3d::scene3d_params;
 
     let setup = ball_setup(Vector3::zeros());
-    let p = scene3d_params(&setup);
+    let p = setup.params();
     let mut world = scene_world(&setup.model, &setup.instruments, &[], &p);
     let mut clock = scene_clock(&setup.model, &setup.instruments, &p);
     // per step: h, t_end, touched (node, u), ball force, κ switched
@@ -913,7 +913,6 @@ fn shipped_3d_scenes_balance_energy() {
 /// returns its energy terms (and the branch reconstruction error).
 fn run_energy_3d(file: &std::path::Path, h: f64) -> Energy3d {
     use rheograsp::scenario::scene::{scene_clock, scene_world};
-    use rheograsp::scene::run3d::scene3d_params;
     let mut setup = load_scene3d(file).unwrap();
     setup.settings.dt = Some(h);
     setup.settings.dt_min = h;
@@ -924,7 +923,7 @@ fn run_energy_3d(file: &std::path::Path, h: f64) -> Energy3d {
             file.display()
         );
     }
-    let p = scene3d_params(&setup);
+    let p = setup.params();
     let mut world = scene_world(&setup.model, &setup.instruments, &[], &p);
     let mut clock = scene_clock(&setup.model, &setup.instruments, &p);
     let ni = setup.instruments.len();

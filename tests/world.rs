@@ -4,8 +4,7 @@
 use rheograsp::contact::shape::ContactShape;
 use rheograsp::fem::Trajectory;
 use rheograsp::scenario::scene::{run_contact_scene, scene_clock, scene_world, SceneParams};
-use rheograsp::scene::run::scene_params;
-use rheograsp::scene::run3d::{load_scene3d, resolve_scene3d, scene3d_params, Scene3dConfig};
+use rheograsp::scene::run3d::{load_scene3d, resolve_scene3d, Scene3dConfig};
 use rheograsp::world::{Dim, DimOps, InstrumentOf, StepInputs, World};
 use std::path::PathBuf;
 
@@ -78,7 +77,7 @@ fn poses_set_from_outside_reproduce_the_scripted_run_2d() {
         &root().join("config/scenes/fig4-7-circle-two-instruments.toml"),
     )
     .unwrap();
-    let p = scene_params(&setup);
+    let p = setup.params();
     let scripted = run_contact_scene(&setup.model, &setup.instruments, &[], &p, |_| {}).unwrap();
     let (forces, u) = drive_from_outside(&setup.model, &setup.instruments, &p);
     assert_eq!(forces.len(), scripted.steps);
@@ -97,7 +96,7 @@ fn poses_set_from_outside_reproduce_the_scripted_run_2d() {
 #[test]
 fn poses_set_from_outside_reproduce_the_scripted_run_3d() {
     let setup = load_scene3d(&root().join("config/scenes3d/ball-press-slab.toml")).unwrap();
-    let p = scene3d_params(&setup);
+    let p = setup.params();
     let scripted = run_contact_scene(&setup.model, &setup.instruments, &[], &p, |_| {}).unwrap();
     let (forces, u) = drive_from_outside(&setup.model, &setup.instruments, &p);
     assert_eq!(forces.len(), scripted.steps);
@@ -119,7 +118,7 @@ fn a_world_moved_to_another_thread_gives_the_same_result() {
         &root().join("config/scenes/fig4-5-semicircle-switching.toml"),
     )
     .unwrap();
-    let p = scene_params(&setup);
+    let p = setup.params();
     let run = |mut world: World<2>, mut clock: rheograsp::world::Clock| {
         let mut f = Vec::new();
         for _ in 0..120 {
@@ -209,7 +208,7 @@ fn the_same_scene_in_2d_and_as_a_3d_slab_in_plane_strain_agree_within_2_percent(
     let r2 = rheograsp::scene::run_scene(&s2, |_| {}).unwrap();
     let cfg3: Scene3dConfig = toml::from_str(SCENE_3D).unwrap();
     let s3 = resolve_scene3d(cfg3, "inline-3d", &root()).unwrap();
-    let p3 = scene3d_params(&s3);
+    let p3 = s3.params();
     let mut world = scene_world(&s3.model, &s3.instruments, &[], &p3);
     // plane strain: no displacement across the thickness (y) — on every
     // node but the fixed bottom and the top face, whose y the bottom rows

@@ -329,51 +329,105 @@ pub fn push_and_roll(
         );
     }
     let g_tool = world.group("instrument").expect("instrument group");
-    let area0 = model.deformed_measure(&world.state().u);
-    let mut history = vec![[0.0, area0, 0.0, 0.0]];
-    let mut shapes = vec![("initial".to_string(), 0.0, world.positions())];
+    let mut rec = RollRecord::new(&model, &world);
     let mut steps = 0usize;
-    let mut area_max = area0;
-    let mut record = |w: &World<2>, out: &StepOutput<2>| {
-        let a = model.deformed_measure(&w.state().u);
-        area_max = area_max.max(a);
+    // the tool force is the reaction of the "instrument" group's rows
+    let mut record = |rec: &mut RollRecord, w: &World<2>, out: &StepOutput<2>| {
         let ft = out
             .group_forces
             .get(g_tool)
-            .cloned()
-            .unwrap_or(vec![0.0, 0.0]);
-        history.push([w.time(), a, ft[0], ft[1]]);
+            .map_or([0.0; 2], |f| [f[0], f[1]]);
+        rec.sample(&model, w, ft);
         steps += 1;
     };
-    advance(&mut world, tp, spec.dt, &mut record)?;
-    let area_pushed = model.deformed_measure(&world.state().u);
-    shapes.push(("pushed".into(), world.time(), world.positions()));
-    advance(&mut world, tp + tr, spec.dt, &mut record)?;
-    let area_rolled = model.deformed_measure(&world.state().u);
-    let rotation_rolled = mean_rotation(&model, &world.state().u);
-    shapes.push(("rolled".into(), world.time(), world.positions()));
+    advance(&mut world, tp, spec.dt, |w, o| record(&mut rec, w, o))?;
+    rec.pushed(&model, &world);
+    advance(&mut world, tp + tr, spec.dt, |w, o| record(&mut rec, w, o))?;
+    rec.rolled(&model, &world);
     world.remove_group("instrument");
     world.set_kappa(Kappa::Unloading);
     let t_end = tp + tr + spec.t_recover;
-    advance(&mut world, t_end, spec.dt, &mut record)?;
-    let area_final = model.deformed_measure(&world.state().u);
-    shapes.push(("final".into(), world.time(), world.positions()));
-    Ok(PushRollResult {
-        strain,
-        area_initial: area0,
-        area_pushed,
-        area_rolled,
-        area_final,
-        area_ratio_final: area_final / area0,
-        area_ratio_max: area_max / area0,
-        rotation_rolled,
-        history,
-        shapes,
-        mesh: model.mesh.clone(),
-        driven_nodes: driven,
-        floor_nodes: floor,
-        steps,
-    })
+    advance(&mut world, t_end, spec.dt, |w, o| record(&mut rec, w, o))?;
+    Ok(rec.finish(strain, &model, &world, driven, floor, steps))
+}
+
+/// What both push-and-roll drivers record: the area and tool-force history,
+/// the named shapes, and the area and rotation at the ends of the phases.
+struct RollRecord {
+    area_initial: f64,
+    area_max: f64,
+    area_pushed: f64,
+    area_rolled: f64,
+    rotation_rolled: f64,
+    history: Vec<[f64; 4]>,
+    shapes: Vec<(String, f64, Vec<SVector<f64, 2>>)>,
+}
+
+impl RollRecord {
+    fn new(model: &FeModel<2>, world: &World<2>) -> Self {
+        let a = model.deformed_measure(&world.state().u);
+        Self {
+            area_initial: a,
+            area_max: a,
+            area_pushed: a,
+            area_rolled: a,
+            rotation_rolled: 0.0,
+            history: vec![[0.0, a, 0.0, 0.0]],
+            shapes: vec![("initial".to_string(), 0.0, world.positions())],
+        }
+    }
+
+    /// One step's sample: time, area, tool force.
+    fn sample(&mut self, model: &FeModel<2>, world: &World<2>, f: [f64; 2]) {
+        let a = model.deformed_measure(&world.state().u);
+        self.area_max = self.area_max.max(a);
+        self.history.push([world.time(), a, f[0], f[1]]);
+    }
+
+    /// The end of pushing, seen while stepping.
+    fn pushed(&mut self, model: &FeModel<2>, world: &World<2>) {
+        self.area_pushed = model.deformed_measure(&world.state().u);
+        self.shapes
+            .push(("pushed".into(), world.time(), world.positions()));
+    }
+
+    /// The end of rolling.
+    fn rolled(&mut self, model: &FeModel<2>, world: &World<2>) {
+        self.area_rolled = model.deformed_measure(&world.state().u);
+        self.rotation_rolled = mean_rotation(model, &world.state().u);
+        self.shapes
+            .push(("rolled".into(), world.time(), world.positions()));
+    }
+
+    fn finish(
+        mut self,
+        strain: StrainMeasure,
+        model: &FeModel<2>,
+        world: &World<2>,
+        driven_nodes: Vec<usize>,
+        floor_nodes: Vec<usize>,
+        steps: usize,
+    ) -> PushRollResult {
+        let area_final = model.deformed_measure(&world.state().u);
+        self.shapes
+            .push(("final".into(), world.time(), world.positions()));
+        PushRollResult {
+            strain,
+            area_initial: self.area_initial,
+            area_pushed: self.area_pushed,
+            area_rolled: self.area_rolled,
+            area_final,
+            area_ratio_final: area_final / self.area_initial,
+            area_ratio_max: self.area_max / self.area_initial,
+            rotation_rolled: self.rotation_rolled,
+            history: self.history,
+            shapes: self.shapes,
+            mesh: model.mesh.clone(),
+            driven_nodes,
+            floor_nodes,
+            steps,
+        }
+    }
 }
 
 /// Push and roll by contact ([`PushRollContact::Instruments`]): the plate
@@ -448,11 +502,7 @@ fn push_and_roll_by_contact(
     let instruments = [plate, floor];
     let mut world = crate::scenario::scene::scene_world(&model, &instruments, &[], &params);
     let mut clock = crate::scenario::scene::scene_clock(&model, &instruments, &params);
-    let area0 = model.deformed_measure(&world.state().u);
-    let mut history = vec![[0.0, area0, 0.0, 0.0]];
-    let mut shapes = vec![("initial".to_string(), 0.0, world.positions())];
-    let mut area_max = area0;
-    let (mut area_pushed, mut area_rolled, mut rotation_rolled) = (area0, area0, 0.0);
+    let mut rec = RollRecord::new(&model, &world);
     let (mut driven, mut floor_nodes) = (Vec::new(), Vec::new());
     while !clock.done(world.time()) {
         let plan = clock.plan(world.time());
@@ -463,20 +513,15 @@ fn push_and_roll_by_contact(
                 ..StepInputs::default()
             },
         )?;
-        let a = model.deformed_measure(&world.state().u);
-        area_max = area_max.max(a);
         let f = out.wrenches[0].force;
-        history.push([out.t, a, f.x, f.y]);
+        rec.sample(&model, &world, [f.x, f.y]);
         clock.advance(&plan);
         if let Some(te) = plan.lands_on {
             if (te - tp).abs() < 1e-12 {
-                area_pushed = a;
-                shapes.push(("pushed".into(), te, world.positions()));
+                rec.pushed(&model, &world);
             }
             if (te - (tp + tr)).abs() < 1e-12 {
-                area_rolled = a;
-                rotation_rolled = mean_rotation(&model, &world.state().u);
-                shapes.push(("rolled".into(), te, world.positions()));
+                rec.rolled(&model, &world);
                 for c in world.contacts() {
                     if c.instrument == 0 {
                         driven.push(c.node);
@@ -489,24 +534,8 @@ fn push_and_roll_by_contact(
             }
         }
     }
-    let area_final = model.deformed_measure(&world.state().u);
-    shapes.push(("final".into(), world.time(), world.positions()));
-    Ok(PushRollResult {
-        strain,
-        area_initial: area0,
-        area_pushed,
-        area_rolled,
-        area_final,
-        area_ratio_final: area_final / area0,
-        area_ratio_max: area_max / area0,
-        rotation_rolled,
-        steps: world.steps(),
-        history,
-        shapes,
-        mesh: model.mesh.clone(),
-        driven_nodes: driven,
-        floor_nodes,
-    })
+    let steps = world.steps();
+    Ok(rec.finish(strain, &model, &world, driven, floor_nodes, steps))
 }
 
 // ---------------------------------------------------------------------------

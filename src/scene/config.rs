@@ -22,11 +22,13 @@ use std::path::Path as FsPath;
 
 pub use crate::contact::kappa::KappaRule;
 
-/// `[scene]`.
+/// `[scene]` of a 2D or 3D scene file: the run's time span, step ladder
+/// and contact rules. One type for both dimensions; the last three fields
+/// are 2D only (a 3D scene that sets them is rejected, naming the field).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SceneSettings {
-    /// Simulated time (s), > 0. Required.
+    /// Simulated time (s), > 0. Required in files; `Default` gives 1.
     pub duration: f64,
     /// Largest step (s), > 0. Default min(0.2, τ_min/10) per κ phase.
     #[serde(default)]
@@ -34,32 +36,33 @@ pub struct SceneSettings {
     /// First step (s), > 0, doubled every two steps up to dt. Default 1e-4.
     #[serde(default = "default_dt_min")]
     pub dt_min: f64,
-    /// Fix both components of the "bottom" node set. Default true.
+    /// Fix every component of the "bottom" node set. Default true.
     #[serde(default = "yes")]
     pub fix_bottom: bool,
-    /// Dual-moduli switching of κ by contact (4.5). Default true; false
+    /// Dual-moduli switching of κ by contact (Eq. 4.5). Default true; false
     /// keeps κ = +1 (loading viscosities c + α) throughout.
     #[serde(default = "yes")]
     pub switching: bool,
-    /// "all-lost" (default, Eq. 4.5) or "unloading".
+    /// "all-lost" (default, Eq. 4.5) or "unloading" (see [`KappaRule`]).
     #[serde(default)]
     pub kappa_rule: KappaRule,
     /// A contact is released when its normal force on the object is below
-    /// −release_force (N, ≥ 0; adhesive). Default 0.
+    /// −release_force (N, ≥ 0, finite; adhesive). Default 0.
     #[serde(default)]
     pub release_force: f64,
     /// Contact iterations per step (solve / release / onset), ≥ 2. Default 30.
     #[serde(default = "default_iter")]
     pub max_iterations: usize,
-    /// Layered objects: "separate" (default) or "conforming".
+    /// 2D only. Layered objects: "separate" (default) or "conforming".
     #[serde(default)]
-    pub layering: LayerMode,
-    /// Remeshing: "local" (split the touched boundary triangles, default,
-    /// conserves the state exactly) or "global" (mesh the outline again).
+    pub layering: Option<LayerMode>,
+    /// 2D only. Remeshing: "local" (split the touched boundary triangles,
+    /// default, conserves the state exactly) or "global" (mesh the outline
+    /// again).
     #[serde(default)]
-    pub remesh_mode: crate::contact::remesh::RemeshMode,
-    /// Remeshing (global): largest triangle area (m²), > 0. Default: 1.5 × the mean
-    /// element area of the current mesh.
+    pub remesh_mode: Option<crate::contact::remesh::RemeshMode>,
+    /// 2D only. Remeshing (global): largest triangle area (m²), > 0.
+    /// Default: 1.5 × the mean element area of the current mesh.
     #[serde(default)]
     pub remesh_max_area: Option<f64>,
 }
@@ -260,33 +263,82 @@ pub struct SceneSetup {
 }
 
 impl SceneSettings {
-    /// Checks the documented ranges; (field, message) on error.
+    /// Checks the documented ranges; (field, message) on error, the field
+    /// named as in the file (`scene.dt`).
     pub fn validate(&self) -> Result<(), (String, String)> {
-        let pos = |f: &str, v: f64| {
+        let pos = |f: &str, v: f64, unit: &str| {
             if v > 0.0 && v.is_finite() {
                 Ok(())
             } else {
-                Err((f.to_string(), format!("must be > 0, got {v}")))
+                Err((format!("scene.{f}"), format!("must be > 0 {unit}, got {v}")))
             }
         };
-        pos("duration", self.duration)?;
+        pos("duration", self.duration, "s")?;
         if let Some(dt) = self.dt {
-            pos("dt", dt)?;
+            pos("dt", dt, "s")?;
         }
-        pos("dt_min", self.dt_min)?;
+        pos("dt_min", self.dt_min, "s")?;
         if !(self.release_force >= 0.0 && self.release_force.is_finite()) {
             return Err((
-                "release_force".into(),
+                "scene.release_force".into(),
                 format!("must be >= 0 N, got {}", self.release_force),
             ));
         }
         if self.max_iterations < 2 {
-            return Err(("max_iterations".into(), "must be >= 2".into()));
+            return Err((
+                "scene.max_iterations".into(),
+                format!("must be >= 2, got {}", self.max_iterations),
+            ));
         }
         if let Some(a) = self.remesh_max_area {
-            pos("remesh_max_area", a)?;
+            pos("remesh_max_area", a, "m²")?;
         }
         Ok(())
+    }
+
+    /// Rejects the 2D-only fields (for a 3D scene).
+    pub fn reject_2d_only(&self) -> Result<(), (String, String)> {
+        let given = [
+            ("layering", self.layering.is_some()),
+            ("remesh_mode", self.remesh_mode.is_some()),
+            ("remesh_max_area", self.remesh_max_area.is_some()),
+        ];
+        match given.iter().find(|(_, g)| *g) {
+            Some((f, _)) => Err((
+                format!("scene.{f}"),
+                "is 2D only (3D layered objects use per-element materials; there is no 3D \
+                 remeshing)"
+                    .into(),
+            )),
+            None => Ok(()),
+        }
+    }
+
+    /// The layering mode (default "separate").
+    pub fn layering(&self) -> LayerMode {
+        self.layering.unwrap_or(LayerMode::Separate)
+    }
+
+    /// The scenario parameters of a run with these settings.
+    pub fn params(
+        &self,
+        sample_interval: f64,
+        extra_instants: &[f64],
+        remesh: RemeshOptions,
+    ) -> crate::scenario::scene::SceneParams {
+        crate::scenario::scene::SceneParams {
+            duration: self.duration,
+            dt: self.dt,
+            dt_min: self.dt_min,
+            fix_bottom: self.fix_bottom,
+            switching: self.switching,
+            kappa_rule: self.kappa_rule,
+            release_force: self.release_force,
+            max_iterations: self.max_iterations,
+            sample_interval,
+            extra_instants: extra_instants.to_vec(),
+            remesh,
+        }
     }
 }
 
@@ -301,10 +353,21 @@ impl Default for SceneSettings {
             kappa_rule: KappaRule::AllLost,
             release_force: 0.0,
             max_iterations: default_iter(),
-            layering: LayerMode::Separate,
-            remesh_mode: Default::default(),
+            layering: None,
+            remesh_mode: None,
             remesh_max_area: None,
         }
+    }
+}
+
+impl SceneSetup {
+    /// The scenario parameters of this scene.
+    pub fn params(&self) -> crate::scenario::scene::SceneParams {
+        self.settings.params(
+            self.sample_interval,
+            &self.extra_instants,
+            self.remesh.clone(),
+        )
     }
 }
 
@@ -336,18 +399,7 @@ pub fn resolve_material(
 /// Reads and resolves a scene file.
 pub fn load_scene(path: &FsPath) -> Result<SceneSetup, SceneError> {
     let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|source| {
-        SceneError::File(crate::file_error::FileError::Io {
-            file: file.clone(),
-            source,
-        })
-    })?;
-    let config: SceneConfig = toml::from_str(&text).map_err(|e| {
-        SceneError::File(crate::file_error::FileError::Parse {
-            file: file.clone(),
-            message: e.to_string(),
-        })
-    })?;
+    let config: SceneConfig = crate::file_error::load_toml(path)?;
     resolve_scene(config, &file, path.parent().unwrap_or(FsPath::new(".")))
 }
 
@@ -368,10 +420,7 @@ pub fn resolve_scene(
         file: file.to_string(),
         message,
     };
-    config
-        .scene
-        .validate()
-        .map_err(|(f, m)| fe(&format!("scene.{f}"), m))?;
+    config.scene.validate().map_err(|(f, m)| fe(&f, m))?;
     let o = &config.object;
     for (f, v) in [("object.thickness", o.thickness), ("object.mass", o.mass)] {
         if !(v > 0.0 && v.is_finite()) {
@@ -445,12 +494,11 @@ pub fn resolve_scene(
             });
             y = y0 + l.height;
         }
-        let lo = layered_rectangle(w, div[0], &layers, o.pattern, config.scene.layering).map_err(
-            |source| SceneError::Layers {
+        let lo = layered_rectangle(w, div[0], &layers, o.pattern, config.scene.layering())
+            .map_err(|source| SceneError::Layers {
                 file: file.to_string(),
                 source,
-            },
-        )?;
+            })?;
         pairs = lo.interface_pairs.clone();
         layers_info = layers
             .iter()
@@ -602,7 +650,7 @@ pub fn resolve_scene(
         }
     }
     let remesh = RemeshOptions {
-        mode: config.scene.remesh_mode,
+        mode: config.scene.remesh_mode.unwrap_or_default(),
         max_area: config.scene.remesh_max_area,
         min_angle_deg: o.min_angle.unwrap_or(25.0),
         ..Default::default()

@@ -260,7 +260,7 @@ pub fn contact_benchmark(scene_dir: &Path) -> Result<ContactBench, SceneError> {
 fn hold_step_timing(setup: &SceneSetup) -> Result<(f64, usize), SceneError> {
     use crate::scenario::scene::{scene_clock, scene_world};
     use crate::world::StepInputs;
-    let p = super::run::scene_params(setup);
+    let p = setup.params();
     let mut world = scene_world(&setup.model, &setup.instruments, &setup.interface_pairs, &p);
     let mut clock = scene_clock(&setup.model, &setup.instruments, &p);
     let err = |source| SceneError::Run {

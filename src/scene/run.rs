@@ -3,7 +3,7 @@
 
 use super::config::SceneSetup;
 use crate::fem::{FeModel, State};
-use crate::scenario::scene::{run_contact_scene, SceneParams};
+use crate::scenario::scene::run_contact_scene;
 use crate::world::WorldError;
 
 pub use crate::contact::contacts::RemeshEvent;
@@ -60,24 +60,6 @@ pub struct SceneResult {
     pub factorizations: usize,
 }
 
-/// The scenario parameters of a 2D scene setup.
-pub fn scene_params(setup: &SceneSetup) -> SceneParams {
-    let s = &setup.settings;
-    SceneParams {
-        duration: s.duration,
-        dt: s.dt,
-        dt_min: s.dt_min,
-        fix_bottom: s.fix_bottom,
-        switching: s.switching,
-        kappa_rule: s.kappa_rule,
-        release_force: s.release_force,
-        max_iterations: s.max_iterations,
-        sample_interval: setup.sample_interval,
-        extra_instants: setup.extra_instants.clone(),
-        remesh: setup.remesh.clone(),
-    }
-}
-
 fn row3(v: &[f64]) -> [f64; 3] {
     [v[0], v[1], v[2]]
 }
@@ -88,7 +70,7 @@ pub fn run_scene(setup: &SceneSetup, progress: impl FnMut(f64)) -> Result<SceneR
         &setup.model,
         &setup.instruments,
         &setup.interface_pairs,
-        &scene_params(setup),
+        &setup.params(),
         progress,
     )?;
     Ok(SceneResult {

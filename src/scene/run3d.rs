@@ -27,11 +27,11 @@
 //! contact change costs one factorization. The multipliers of the contact
 //! rows are the contact forces; per instrument their sum F and moment
 //! M = Σ (R q) × f about the instrument reference point are reported.
-//! κ (Eq. 4.5): [`KappaRule`] as in 2D.
+//! κ (Eq. 4.5): [`KappaRule`](super::config::KappaRule) as in 2D.
 
 #![allow(clippy::result_large_err)]
 
-use super::config::{resolve_material, KappaRule};
+use super::config::{resolve_material, SceneSettings};
 use crate::contact::instrument::InstrumentError;
 use crate::contact::instrument3d::{Instrument3, Path3, PathSpec3, ShapeKind3, ShapeSpec3};
 use crate::fem::{FeModel, ModelOptions, State, StrainMeasure};
@@ -129,91 +129,6 @@ pub struct Instrument3dConfig {
     pub friction: Option<crate::contact::law::ContactLaw>,
 }
 
-/// `[scene]` of a 3D scene.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Scene3dSettings {
-    /// Simulated time (s), > 0. Required in files; default 1.
-    pub duration: f64,
-    /// Largest step (s), > 0. Default min(0.2, τ_min/10) per κ phase.
-    #[serde(default)]
-    pub dt: Option<f64>,
-    /// First step (s), > 0, doubled every two steps up to dt. Default 1e-4.
-    #[serde(default = "default_dt_min")]
-    pub dt_min: f64,
-    /// Fix all three components of the "bottom" node set. Default true.
-    #[serde(default = "yes")]
-    pub fix_bottom: bool,
-    /// κ switching by contact (Eq. 4.5). Default true.
-    #[serde(default = "yes")]
-    pub switching: bool,
-    /// "all-lost" (default) | "unloading" (see [`KappaRule`]).
-    #[serde(default)]
-    pub kappa_rule: KappaRule,
-    /// Release when F·n < −release_force (N), ≥ 0. Default 0.
-    #[serde(default)]
-    pub release_force: f64,
-    /// Solve / release / onset passes per step, ≥ 2. Default 30.
-    #[serde(default = "default_iter")]
-    pub max_iterations: usize,
-}
-
-fn yes() -> bool {
-    true
-}
-fn default_dt_min() -> f64 {
-    1e-4
-}
-fn default_iter() -> usize {
-    30
-}
-
-impl Default for Scene3dSettings {
-    fn default() -> Self {
-        Self {
-            duration: 1.0,
-            dt: None,
-            dt_min: default_dt_min(),
-            fix_bottom: true,
-            switching: true,
-            kappa_rule: KappaRule::AllLost,
-            release_force: 0.0,
-            max_iterations: default_iter(),
-        }
-    }
-}
-
-impl Scene3dSettings {
-    /// Checks the ranges; the error is (field, message).
-    pub fn validate(&self) -> Result<(), (String, String)> {
-        let pos = |f: &str, v: f64| -> Result<(), (String, String)> {
-            if v > 0.0 && v.is_finite() {
-                Ok(())
-            } else {
-                Err((format!("scene.{f}"), format!("must be > 0 s, got {v}")))
-            }
-        };
-        pos("duration", self.duration)?;
-        pos("dt_min", self.dt_min)?;
-        if let Some(dt) = self.dt {
-            pos("dt", dt)?;
-        }
-        if !(self.release_force >= 0.0 && self.release_force.is_finite()) {
-            return Err((
-                "scene.release_force".into(),
-                format!("must be >= 0 N, got {}", self.release_force),
-            ));
-        }
-        if self.max_iterations < 2 {
-            return Err((
-                "scene.max_iterations".into(),
-                format!("must be >= 2, got {}", self.max_iterations),
-            ));
-        }
-        Ok(())
-    }
-}
-
 /// A 3D scene file.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -228,7 +143,7 @@ pub struct Scene3dConfig {
     pub material: MaterialConfig,
     #[serde(default)]
     pub instruments: Vec<Instrument3dConfig>,
-    pub scene: Scene3dSettings,
+    pub scene: SceneSettings,
     #[serde(default)]
     pub output: OutputConfig,
 }
@@ -242,7 +157,7 @@ pub struct Scene3dSetup {
     pub material_name: String,
     pub model: FeModel<3>,
     pub instruments: Vec<Instrument3>,
-    pub settings: Scene3dSettings,
+    pub settings: SceneSettings,
     /// Sampling interval of the force/pose series (s), > 0.
     pub sample_interval: f64,
     /// Times (s) whose shapes are kept as snapshots "t=<value>".
@@ -254,7 +169,7 @@ impl Scene3dSetup {
     pub fn new(
         model: FeModel<3>,
         instruments: Vec<Instrument3>,
-        settings: Scene3dSettings,
+        settings: SceneSettings,
         sample_interval: f64,
     ) -> Self {
         Self {
@@ -274,37 +189,14 @@ impl Scene3dSetup {
 /// True if the TOML file at `path` has a top-level `dimension = 3` (the
 /// switch between [`super::run_scene_file`] and [`run_scene3d_file`]).
 pub fn is_scene3d_file(path: &FsPath) -> Result<bool, Scene3dError> {
-    let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|source| {
-        Scene3dError::File(crate::file_error::FileError::Io {
-            file: file.clone(),
-            source,
-        })
-    })?;
-    let v: toml::Table = toml::from_str(&text).map_err(|e| {
-        Scene3dError::File(crate::file_error::FileError::Parse {
-            file,
-            message: e.to_string(),
-        })
-    })?;
+    let v: toml::Table = crate::file_error::load_toml(path)?;
     Ok(v.get("dimension").and_then(|d| d.as_integer()) == Some(3))
 }
 
 /// Loads and resolves a 3D scene file (material presets/files relative to it).
 pub fn load_scene3d(path: &FsPath) -> Result<Scene3dSetup, Scene3dError> {
     let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|source| {
-        Scene3dError::File(crate::file_error::FileError::Io {
-            file: file.clone(),
-            source,
-        })
-    })?;
-    let cfg: Scene3dConfig = toml::from_str(&text).map_err(|e| {
-        Scene3dError::File(crate::file_error::FileError::Parse {
-            file: file.clone(),
-            message: e.to_string(),
-        })
-    })?;
+    let cfg: Scene3dConfig = crate::file_error::load_toml(path)?;
     let base = path.parent().unwrap_or(FsPath::new("."));
     resolve_scene3d(cfg, &file, base)
 }
@@ -329,6 +221,7 @@ pub fn resolve_scene3d(
         ));
     }
     cfg.scene.validate().map_err(|(f, m)| fe(&f, m))?;
+    cfg.scene.reject_2d_only().map_err(|(f, m)| fe(&f, m))?;
     let o = &cfg.object;
     for (f, v) in [
         ("object.width", o.width),
@@ -468,21 +361,14 @@ pub struct Scene3dResult {
     pub wall_time: f64,
 }
 
-/// The scenario parameters of a 3D scene setup.
-pub fn scene3d_params(setup: &Scene3dSetup) -> SceneParams {
-    let s = &setup.settings;
-    SceneParams {
-        duration: s.duration,
-        dt: s.dt,
-        dt_min: s.dt_min,
-        fix_bottom: s.fix_bottom,
-        switching: s.switching,
-        kappa_rule: s.kappa_rule,
-        release_force: s.release_force,
-        max_iterations: s.max_iterations,
-        sample_interval: setup.sample_interval,
-        extra_instants: setup.extra_instants.clone(),
-        remesh: Default::default(),
+impl Scene3dSetup {
+    /// The scenario parameters of this scene (no remeshing in 3D).
+    pub fn params(&self) -> SceneParams {
+        self.settings.params(
+            self.sample_interval,
+            &self.extra_instants,
+            Default::default(),
+        )
     }
 }
 
@@ -499,7 +385,7 @@ pub fn run_scene3d(
         &setup.model,
         &setup.instruments,
         &[],
-        &scene3d_params(setup),
+        &setup.params(),
         progress,
     )?;
     Ok(Scene3dResult {

@@ -222,18 +222,7 @@ pub struct ResolvedTrial {
 /// Reads and validates a trial file.
 pub fn load_trial(path: &Path) -> Result<ResolvedTrial, TrialError> {
     let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|source| {
-        TrialError::File(crate::file_error::FileError::Io {
-            file: file.clone(),
-            source,
-        })
-    })?;
-    let config: TrialConfig = toml::from_str(&text).map_err(|e| {
-        TrialError::File(crate::file_error::FileError::Parse {
-            file: file.clone(),
-            message: e.to_string(),
-        })
-    })?;
+    let config: TrialConfig = crate::file_error::load_toml(path)?;
     resolve(config, &file, path.parent().unwrap_or(Path::new(".")))
 }
 

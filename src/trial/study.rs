@@ -80,13 +80,8 @@ fn perr(file: &str, e: impl std::fmt::Display) -> RunError {
 /// Runs a study file and writes its outputs into `out`.
 pub fn run_study_file(path: &Path, out: &Path) -> Result<(Value, Vec<PathBuf>), RunError> {
     let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|source| {
-        RunError::Trial(TrialError::File(crate::file_error::FileError::Io {
-            file: file.clone(),
-            source,
-        }))
-    })?;
-    let study: StudyFile = toml::from_str(&text).map_err(|e| perr(&file, e))?;
+    let study: StudyFile =
+        crate::file_error::load_toml(path).map_err(|e| RunError::Trial(TrialError::File(e)))?;
     let base = path.parent().unwrap_or(Path::new("."));
     let (material, _) = study
         .material
