@@ -19,6 +19,9 @@ fn main() -> ExitCode {
             };
         }
     };
+    if !cli::keeps_running_on_closed_pipe(&args) {
+        restore_default_sigpipe();
+    }
     match cli::run(args) {
         Ok(()) => ExitCode::SUCCESS,
         // A closed pipe (e.g. `rheograsp materials | head`) is not an error.
@@ -27,6 +30,21 @@ fn main() -> ExitCode {
             eprintln!("error: {e:#}");
             ExitCode::FAILURE
         }
+    }
+}
+
+/// Rust ignores SIGPIPE, so `println!` into a closed pipe (`rheograsp
+/// materials | head -3`) panics. The batch subcommands print like any Unix
+/// filter and end quietly instead, by the default action of SIGPIPE; every
+/// output file is written atomically before anything is printed, so no
+/// output is left half written. The node keeps Rust's default (it must not
+/// die when a peer closes a socket).
+fn restore_default_sigpipe() {
+    #[cfg(unix)]
+    // SAFETY: setting the disposition of SIGPIPE to its default before any
+    // thread is started; no handler is involved.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
 }
 

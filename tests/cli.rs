@@ -585,3 +585,36 @@ fn three_d_trial_and_study_run() {
     let csv = std::fs::read_to_string(d.path().join("study/sweep.csv")).unwrap();
     assert_eq!(csv.lines().count(), 1 + 2 * 4);
 }
+
+/// Printing into a pipe whose reader has gone (`rheograsp trial ... | head
+/// -1`) ends the process quietly instead of panicking in `println!`, and the
+/// outputs are there (caught: without resetting SIGPIPE the child's stderr
+/// holds "failed printing to stdout" and a panic).
+#[test]
+fn a_closed_stdout_pipe_is_not_a_panic() {
+    use std::os::unix::process::ExitStatusExt;
+    use std::process::Stdio;
+    let d = tempfile::tempdir().unwrap();
+    let file = d.path().join("t.toml");
+    std::fs::write(&file, GOOD).unwrap();
+    let mut child = bin()
+        .args(["trial", "--quiet", "--out"])
+        .arg(d.path().join("out"))
+        .arg(&file)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // close the read end before the child writes
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    // killed by SIGPIPE (the Unix filter's way) or a clean exit
+    assert!(
+        out.status.signal() == Some(13) || out.status.success(),
+        "{:?}: {stderr}",
+        out.status
+    );
+    assert!(d.path().join("out/summary.json").is_file());
+}

@@ -61,6 +61,12 @@ enum Command {
 }
 
 /// Runs the parsed command.
+/// True for the long-running subcommands that must survive a closed pipe
+/// or socket (the node): the others may die of SIGPIPE like any Unix filter.
+pub fn keeps_running_on_closed_pipe(cli: &Cli) -> bool {
+    matches!(cli.command, Command::Node(_))
+}
+
 pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Trial(a) => trial::run(a.resolve()?),
