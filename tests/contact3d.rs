@@ -820,6 +820,142 @@ fn ball_contact_forces_equal_prescribing_the_touched_nodes() {
     assert!(du < 1e-6 * scale, "final displacement differs by {du:e} m");
 }
 
+/// The ball's contact loss time, predicted without the contact engine's
+/// release logic (issue 11 item 2). A plain world (no instrument) replays
+/// the run up to the start of the retraction (t = 4 s) with the touched
+/// nodes prescribed at their recorded displacements (the consistency test
+/// above shows this reproduces the state). From there each node touched at
+/// 4 s is prescribed in a group of its own to move rigidly with the ball
+/// (u(t) = u(4) + p(t) − p(4), the ball only translates), and the test
+/// itself releases a node once its reaction pulls the node towards the ball
+/// (the force on the object along the ball's radial direction at the node
+/// turns negative: the ball would have to pull), one step late. The last release is the predicted loss; the engine's loss (and κ
+/// switch, all-lost rule) must be within one step h = 50 ms of it, and
+/// well before the ball leaves the undeformed surface (4.75 s). Catches
+/// (tried once): the engine's release test with its sign flipped (no
+/// release: loss never reported), and the κ switch delayed by one step.
+#[test]
+fn ball_loss_time_matches_a_release_predicted_from_prescribed_nodes() {
+    use rheograsp::fem::Trajectory;
+    use rheograsp::scenario::scene::{scene_clock, scene_world};
+
+    let setup = ball_setup(Vector3::zeros());
+    let p = setup.params();
+    let t_retract = 4.0;
+    let mut world = scene_world(&setup.model, &setup.instruments, &[], &p);
+    let mut clock = scene_clock(&setup.model, &setup.instruments, &p);
+    let mut plan_log = Vec::new();
+    let mut loss_engine = None;
+    let mut switch_engine = None;
+    step_to_end(&mut world, &mut clock, |world, plan, out| {
+        let u = &world.state().u;
+        let touched: Vec<(usize, [f64; 3])> = world
+            .contacts()
+            .iter()
+            .map(|c| {
+                (
+                    c.node,
+                    [u[3 * c.node], u[3 * c.node + 1], u[3 * c.node + 2]],
+                )
+            })
+            .collect();
+        if out.kappa_switched {
+            switch_engine = Some(out.t);
+        }
+        if touched.is_empty() && loss_engine.is_none() && out.t > t_retract {
+            loss_engine = Some(out.t);
+        }
+        plan_log.push((plan.h, plan.lands_on, out.t, touched));
+    });
+    let loss_engine = loss_engine.expect("the engine never lost the ball");
+    let ball = &setup.instruments[0];
+    let p4 = ball.pose(t_retract).p;
+
+    let mut plain = scene_world(&setup.model, &[], &[], &p);
+    // (node, u at 4 s) still held after the retraction started
+    let mut held: Vec<(usize, Vector3<f64>)> = Vec::new();
+    let mut loss_pred = None;
+    let mut h_max: f64 = 0.0;
+    for (h, lands_on, t, touched) in &plan_log {
+        let before = *t <= t_retract + 1e-9;
+        if before {
+            plain.remove_group("held");
+            for &(node, u) in touched {
+                for (k, &uk) in u.iter().enumerate() {
+                    plain.prescribe(3 * node + k, Trajectory::constant(uk), "held");
+                }
+            }
+        } else {
+            h_max = h_max.max(*h);
+            let d = ball.pose(*t).p - p4;
+            for (node, u4) in &held {
+                let name = format!("n{node}");
+                plain.remove_group(&name);
+                for k in 0..3 {
+                    plain.prescribe(3 * node + k, Trajectory::constant(u4[k] + d[k]), &name);
+                }
+            }
+        }
+        let out = plain
+            .step(
+                *h,
+                &rheograsp::world::StepInputs {
+                    poses: vec![],
+                    t_end: *lands_on,
+                },
+            )
+            .unwrap();
+        if before && (*t - t_retract).abs() < 1e-9 {
+            // the retraction starts: hand the held set over to per-node groups
+            // (the sign convention: pressed, the force on the object is down)
+            let g = plain.group("held").unwrap();
+            assert!(out.group_forces[g][2] < 0.0);
+            plain.remove_group("held");
+            held = touched
+                .iter()
+                .map(|&(n, u)| (n, Vector3::new(u[0], u[1], u[2])))
+                .collect();
+            assert!(held.len() > 4, "contact set at 4 s: {}", held.len());
+        } else if !before && !held.is_empty() {
+            let c = ball.pose(*t).p;
+            let u = plain.state().u.clone();
+            let mut kept = Vec::new();
+            for &(node, u4) in &held {
+                let g = plain.group(&format!("n{node}")).unwrap();
+                let f = &out.group_forces[g];
+                let x = setup.model.mesh.nodes[node]
+                    + Vector3::new(u[3 * node], u[3 * node + 1], u[3 * node + 2]);
+                let radial = (x - c).normalize();
+                // f is the force on the object (the wrench convention):
+                // pressed, it points away from the ball's centre
+                if Vector3::new(f[0], f[1], f[2]).dot(&radial) < 0.0 {
+                    plain.remove_group(&format!("n{node}"));
+                } else {
+                    kept.push((node, u4));
+                }
+            }
+            held = kept;
+            if held.is_empty() {
+                loss_pred = Some(*t);
+                plain.set_kappa(rheograsp::material::Kappa::Unloading);
+            }
+        }
+    }
+    let loss_pred = loss_pred.expect("the prescribed nodes were never all released");
+    eprintln!(
+        "ball loss: engine {loss_engine} s, predicted {loss_pred} s (one-step-late release), step {h_max} s, κ switch {switch_engine:?}"
+    );
+    assert!(
+        (loss_engine - loss_pred).abs() < 0.5 * h_max,
+        "engine {loss_engine} vs predicted {loss_pred}"
+    );
+    assert!(
+        loss_engine > t_retract && loss_engine < 4.75,
+        "{loss_engine}"
+    );
+    assert_eq!(switch_engine, Some(loss_engine));
+}
+
 /// Energy balance of both shipped 3D contact scenes (issue 11 item 6: the
 /// ball is a curved instrument, the box a flat one): stepped through their
 /// `World` at h = 20 ms, the work the instrument does on the object
