@@ -150,32 +150,47 @@ impl Pose {
     }
 }
 
+/// Checks a path's waypoints, given as (time, all values finite): at least
+/// one, finite, times strictly increasing. Errors name the waypoint.
+pub(crate) fn check_waypoints(
+    name: &str,
+    waypoints: impl ExactSizeIterator<Item = (f64, bool)>,
+) -> Result<(), InstrumentError> {
+    if waypoints.len() == 0 {
+        return Err(ferr(name, "path", "needs at least one waypoint".into()));
+    }
+    let mut previous: Option<f64> = None;
+    for (i, (t, finite)) in waypoints.enumerate() {
+        if !finite {
+            return Err(ferr(
+                name,
+                &format!("path.waypoints[{i}]"),
+                "values must be finite".into(),
+            ));
+        }
+        if let Some(t0) = previous.filter(|&t0| t <= t0) {
+            return Err(ferr(
+                name,
+                &format!("path.waypoints[{i}]"),
+                format!(
+                    "time {t} s is not after the previous waypoint's {t0} s (times must be strictly increasing)"
+                ),
+            ));
+        }
+        previous = Some(t);
+    }
+    Ok(())
+}
+
 impl Path {
     /// A path from waypoints; times must be strictly increasing and finite.
     pub fn new(name: &str, waypoints: Vec<Waypoint>) -> Result<Self, InstrumentError> {
-        if waypoints.is_empty() {
-            return Err(ferr(name, "path", "needs at least one waypoint".into()));
-        }
-        for (i, w) in waypoints.iter().enumerate() {
-            if ![w.t, w.x, w.y, w.angle].iter().all(|v| v.is_finite()) {
-                return Err(ferr(
-                    name,
-                    &format!("path.waypoints[{i}]"),
-                    "values must be finite".into(),
-                ));
-            }
-            if i > 0 && w.t <= waypoints[i - 1].t {
-                return Err(ferr(
-                    name,
-                    &format!("path.waypoints[{i}]"),
-                    format!(
-                        "time {} s is not after the previous waypoint's {} s (times must be strictly increasing)",
-                        w.t,
-                        waypoints[i - 1].t
-                    ),
-                ));
-            }
-        }
+        check_waypoints(
+            name,
+            waypoints
+                .iter()
+                .map(|w| (w.t, [w.t, w.x, w.y, w.angle].iter().all(|v| v.is_finite()))),
+        )?;
         Ok(Self { waypoints })
     }
 

@@ -130,30 +130,13 @@ impl Pose3 {
 impl Path3 {
     /// A path from waypoints; times strictly increasing, values finite.
     pub fn new(name: &str, waypoints: Vec<Waypoint3>) -> Result<Self, InstrumentError> {
-        if waypoints.is_empty() {
-            return Err(ferr(name, "path", "needs at least one waypoint".into()));
-        }
-        for (i, w) in waypoints.iter().enumerate() {
-            let all = std::iter::once(w.t).chain(w.p).chain(w.r);
-            if !all.into_iter().all(f64::is_finite) {
-                return Err(ferr(
-                    name,
-                    &format!("path.waypoints[{i}]"),
-                    "values must be finite".into(),
-                ));
-            }
-            if i > 0 && w.t <= waypoints[i - 1].t {
-                return Err(ferr(
-                    name,
-                    &format!("path.waypoints[{i}]"),
-                    format!(
-                        "time {} s is not after the previous waypoint's {} s (times must be strictly increasing)",
-                        w.t,
-                        waypoints[i - 1].t
-                    ),
-                ));
-            }
-        }
+        super::instrument::check_waypoints(
+            name,
+            waypoints.iter().map(|w| {
+                let all = std::iter::once(w.t).chain(w.p).chain(w.r);
+                (w.t, all.into_iter().all(f64::is_finite))
+            }),
+        )?;
         Ok(Self { waypoints })
     }
 
