@@ -640,3 +640,161 @@ fn option_defaults_are_the_documented_ones_and_bad_inputs_are_named() {
     // nothing of the bad steps was applied
     assert_eq!(s.state().t, 0.0);
 }
+
+/// A step rejected for a bad input changes nothing: a valid target given
+/// for an earlier joint in the same call is not applied either (the
+/// targets, set-points, joint values and time stay as they were), in both
+/// modes, for each kind of bad input.
+#[test]
+fn a_rejected_command_leaves_every_set_point_unchanged() {
+    let m = shipped("three_finger_hand.urdf");
+    let nj = m.joints.len();
+    let j = |n: &str| m.joint_index(n).unwrap();
+    for mode in [SimMode::Dynamic, SimMode::Kinematic] {
+        let mut s = sim(m.clone(), None, mode);
+        // half-way through a closing move, so that the set-points are in motion
+        let go = s
+            .targets_by_name(&[
+                ("left_proximal_joint", 0.8),
+                ("left_distal_joint", 0.6),
+                ("right_proximal_joint", 0.8),
+            ])
+            .unwrap();
+        for _ in 0..100 {
+            s.step(H, &go).unwrap();
+        }
+        let before = (
+            s.joint_targets(),
+            s.joint_setpoints(),
+            s.state().joint_positions.clone(),
+            s.state().t,
+        );
+        assert!(before.1[j("left_proximal_joint")].unwrap() > 0.05);
+        let bads: Vec<(&str, HandInputs)> = vec![
+            ("a non-finite target after a valid one", {
+                let mut t = vec![None; nj];
+                t[j("left_proximal_joint")] = Some(0.1);
+                t[j("right_distal_joint")] = Some(f64::NAN);
+                HandInputs {
+                    targets: t,
+                    ..Default::default()
+                }
+            }),
+            ("a negative effort limit", {
+                let mut t = vec![None; nj];
+                t[j("left_proximal_joint")] = Some(0.0);
+                let mut e = vec![None; nj];
+                e[j("right_proximal_joint")] = Some(-1.0);
+                HandInputs {
+                    targets: t,
+                    max_effort: e,
+                    ..Default::default()
+                }
+            }),
+            ("a non-finite base pose", {
+                let mut t = vec![None; nj];
+                t[j("middle_proximal_joint")] = Some(0.3);
+                HandInputs {
+                    targets: t,
+                    base_pose: Some(Isometry3::translation(f64::NAN, 0.0, 0.0)),
+                    ..Default::default()
+                }
+            }),
+            ("a non-finite contact stiffness", {
+                let mut t = vec![None; nj];
+                t[j("left_distal_joint")] = Some(0.0);
+                let mut k = vec![None; m.links.len()];
+                k[m.link_index("right_distal").unwrap()] =
+                    Some(Matrix3::from_diagonal_element(f64::INFINITY));
+                HandInputs {
+                    targets: t,
+                    contact_stiffness: k,
+                    ..Default::default()
+                }
+            }),
+        ];
+        for (what, bad) in bads {
+            assert!(s.step(H, &bad).is_err(), "{mode:?}: {what} accepted");
+            let after = (
+                s.joint_targets(),
+                s.joint_setpoints(),
+                s.state().joint_positions.clone(),
+                s.state().t,
+            );
+            assert_eq!(after, before, "{mode:?}: {what} changed the hand");
+        }
+        // and the move carries on as if nothing had happened
+        s.step(H, &go).unwrap();
+        assert_eq!(s.joint_targets(), before.0);
+    }
+}
+
+/// Dynamic mode, the one-finger hand: closing with a 5 N effort limit onto
+/// a contact spring (2·10⁴ N/m at q = 20 mm) stalls at 5 N while the
+/// set-point runs on to the closed target. An "open" command that gives no
+/// effort limit must (a) move open at once — the joint never closes further
+/// into the contact and the drive never pushes closed as hard as the 5 N of
+/// the stall (before the fix it pushed 20 N closed, 1 mm deeper) — and
+/// (b) use the URDF's 20 N limit, not the last command's 5 N: once out of
+/// contact a 10 N closing load (more than 5 N) is held at the open target.
+#[test]
+fn open_after_a_stall_moves_open_at_once_with_the_urdf_effort() {
+    let m = one_finger();
+    let i = m.joint_index("slide").unwrap();
+    let (k, q_wall) = (2e4, 0.02);
+    let mut s = sim(m.clone(), Some(vec![0.03]), SimMode::Dynamic);
+    let mut close = s.targets_by_name(&[("slide", 0.0)]).unwrap();
+    close.max_effort = vec![Some(5.0)];
+    let spring = |q: f64| k * (q_wall - q).max(0.0);
+    for _ in 0..800 {
+        let q = s.state().joint_positions[i];
+        close.external_wrenches = push(&m, "finger", Vector3::new(0.0, spring(q), 0.0));
+        s.step(H, &close).unwrap();
+    }
+    let q_stall = s.state().joint_positions[i];
+    assert!(
+        (spring(q_stall) - 5.0).abs() < 0.05 * 5.0,
+        "stalled at {} N",
+        spring(q_stall)
+    );
+    let lead = q_stall - s.joint_setpoints()[i].unwrap();
+    assert!(lead > 0.01, "the set-point ran ahead by {lead} m");
+    // open, no effort limit given
+    let mut open = s.targets_by_name(&[("slide", 0.03)]).unwrap();
+    let mut min_effort = f64::INFINITY;
+    let mut reached = None;
+    for step in 0..600 {
+        let q = s.state().joint_positions[i];
+        // 10 N closing load (−y) once the finger has left the contact
+        let load = if q > q_wall + 1e-3 { -10.0 } else { 0.0 };
+        open.external_wrenches = push(&m, "finger", Vector3::new(0.0, spring(q) + load, 0.0));
+        let st = s.step(H, &open).unwrap();
+        let q = st.joint_positions[i];
+        min_effort = min_effort.min(st.joint_efforts[i]);
+        assert!(
+            q >= q_stall - 1e-7,
+            "step {step}: the joint closed from {q_stall} to {q}"
+        );
+        if step == 5 {
+            assert!(q > q_stall + 1e-6, "not opening after 5 ms: {q}");
+        }
+        if reached.is_none() && (q - 0.03).abs() < 5e-5 {
+            reached = Some(step);
+        }
+        open.targets = Vec::new();
+    }
+    assert!(
+        min_effort > -5.0 - 1e-9,
+        "the drive pushed closed with {min_effort} N after the open command"
+    );
+    // 10 mm at the 0.1 m/s limit: 0.1 s plus the profile's ramps
+    let reached = reached.expect("the open target was never reached");
+    assert!(reached < 200, "reached after {reached} steps");
+    let st = s.state();
+    assert!((st.joint_positions[i] - 0.03).abs() < 5e-5);
+    assert!(
+        (st.joint_efforts[i] - 10.0).abs() < 0.05 * 10.0,
+        "holds the 10 N load with {} N (the URDF limit is 20 N, the last command's 5 N)",
+        st.joint_efforts[i]
+    );
+}

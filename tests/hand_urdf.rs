@@ -109,19 +109,22 @@ fn three_finger_hand_fk() {
     assert_eq!(m.actuated_joints().count(), 6);
     let (t1, t2) = (0.4_f64, 0.7_f64);
     let (r1, r2) = (0.3_f64, 0.2_f64);
+    let (m1, m2) = (-0.3_f64, 0.5_f64);
     let (q, _) = m
         .joint_positions(&[
             ("left_proximal_joint".into(), t1),
             ("left_distal_joint".into(), t2),
             ("right_proximal_joint".into(), r1),
             ("right_distal_joint".into(), r2),
+            ("middle_proximal_joint".into(), m1),
+            ("middle_distal_joint".into(), m2),
         ])
         .unwrap();
     let x = m.forward_kinematics(&q);
     let li = |n: &str| m.link_index(n).unwrap();
     // left finger: axis -y, curls towards +x: a point (0, 0, -L) of a phalanx
     // at angle θ goes to (L sin θ, 0, -L cos θ).
-    let p_ld = Vector3::new(-0.05 + 0.045 * t1.sin(), 0.0, -0.045 * t1.cos());
+    let p_ld = Vector3::new(-0.06 + 0.045 * t1.sin(), 0.0, -0.045 * t1.cos());
     close_v(
         &x[li("left_distal")].translation.vector,
         &p_ld,
@@ -134,7 +137,7 @@ fn three_finger_hand_fk() {
     let r = x[li("left_distal")].rotation.to_rotation_matrix();
     assert!((r.matrix() - rot_y_sign(-1.0, t1 + t2)).norm() < 1e-14);
     // right finger: axis +y, curls towards -x.
-    let p_rd = Vector3::new(0.05 - 0.045 * r1.sin(), 0.0, -0.045 * r1.cos());
+    let p_rd = Vector3::new(0.06 - 0.045 * r1.sin(), 0.0, -0.045 * r1.cos());
     close_v(
         &x[li("right_distal")].translation.vector,
         &p_rd,
@@ -144,13 +147,38 @@ fn three_finger_hand_fk() {
     let tip = x[li("right_distal")] * Point3::new(0.0, 0.0, -0.035);
     let p_tip = p_rd + Vector3::new(-0.035 * (r1 + r2).sin(), 0.0, -0.035 * (r1 + r2).cos());
     close_v(&tip.coords, &p_tip, 1e-15, "right fingertip");
-    // middle at 0: straight down
+    // middle finger (the short one: 30 mm + 25 mm): axis +y, a point
+    // (0, 0, -L) at angle θ goes to (-L sin θ, 0, -L cos θ).
+    let p_md = Vector3::new(-0.03 * m1.sin(), 0.0, -0.03 * m1.cos());
     close_v(
         &x[li("middle_distal")].translation.vector,
-        &Vector3::new(0.0, 0.0, -0.045),
+        &p_md,
         1e-15,
         "middle distal",
     );
+    let tip = x[li("middle_distal")] * Point3::new(0.0, 0.0, -0.025);
+    let p_tip = p_md + Vector3::new(-0.025 * (m1 + m2).sin(), 0.0, -0.025 * (m1 + m2).cos());
+    close_v(&tip.coords, &p_tip, 1e-15, "middle fingertip");
+    // straight, the fingertip spheres (r = 8 mm) reach 63 mm (middle) and
+    // 88 mm (sides) below the palm
+    let (q0, _) = m.joint_positions(&[]).unwrap();
+    let x0 = m.forward_kinematics(&q0);
+    for (link, reach) in [
+        ("middle_distal", 0.063),
+        ("left_distal", 0.088),
+        ("right_distal", 0.088),
+    ] {
+        let l = &m.links[li(link)];
+        let c = l
+            .collisions
+            .iter()
+            .find(|c| matches!(c.shape, CollisionShape::Sphere { .. }))
+            .unwrap();
+        let p = x0[li(link)] * c.x_lc * Point3::origin();
+        close(p.z - 0.008, -reach, 1e-15, link);
+    }
+    // 0.4 kg palm, side phalanges 30 g + 20 g, middle 20 g + 15 g
+    close(m.total_mass(), 0.535, 1e-12, "mass");
     // every finger lies in the plane y = 0 (the 2D closing plane)
     for l in &m.links {
         let xl = x[m.link_index(&l.name).unwrap()];

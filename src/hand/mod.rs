@@ -7,8 +7,10 @@
 //!
 //! Shipped hands: `urdf/parallel_gripper.urdf` (two prismatic fingers,
 //! 0–40 mm each, right a mimic of left, 70 N grip) and
-//! `urdf/three_finger_hand.urdf` (three fingers of two revolute phalanges,
-//! in one plane, as in thesis Fig. 4.3).
+//! `urdf/three_finger_hand.urdf` (three fingers of two revolute phalanges
+//! in one plane: two 80 mm side fingers 120 mm apart and a 55 mm middle
+//! finger between them, so that the side fingertips reach the flanks of a
+//! dome whose top the middle one presses, as in thesis Fig. 4.3).
 
 pub mod cli;
 pub mod error;

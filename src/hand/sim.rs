@@ -60,8 +60,13 @@
 //! damping below and `ṡ⁺` the set-point rate over the step (the last two
 //! terms are the feed-forward that makes an unloaded finger track the
 //! profile exactly). The integral only runs while the servo is not
-//! saturated (anti-windup). `τ_max` is the URDF effort or
-//! [`HandInputs::max_effort`]. `τ` is applied as equal and opposite forces
+//! saturated (anti-windup). `τ_max` is [`HandInputs::max_effort`] of the
+//! step or, where that is `None`, the URDF effort (never an earlier step's
+//! limit). A stalled servo's set-point runs ahead of the joint into the
+//! object; a new target on the other side of the joint (an "open" after a
+//! stalled "close") restarts the profile from the measured position and
+//! rate with a fresh integral, so the joint moves towards it at once
+//! instead of pushing the old way until the set-point has come back. `τ` is applied as equal and opposite forces
 //! (prismatic) or torques (revolute) on the child and parent links, so it
 //! is exactly the effort reported in [`HandState::joint_efforts`]; a mimic
 //! joint is passive (its load reaches the leader's servo through the
@@ -453,6 +458,24 @@ impl HandSim {
         &self.state
     }
 
+    /// Servo target per joint (m or rad, clamped to the limits); `None` for
+    /// fixed and mimic joints.
+    pub fn joint_targets(&self) -> Vec<Option<f64>> {
+        self.servos
+            .iter()
+            .map(|s| s.as_ref().map(|s| s.target))
+            .collect()
+    }
+
+    /// Servo set-point per joint (m or rad): where the profile towards the
+    /// target has got to; `None` for fixed and mimic joints.
+    pub fn joint_setpoints(&self) -> Vec<Option<f64>> {
+        self.servos
+            .iter()
+            .map(|s| s.as_ref().map(|s| s.setpoint))
+            .collect()
+    }
+
     /// Inputs that hold everything (targets kept, no wrenches).
     pub fn hold(&self) -> HandInputs {
         HandInputs::default()
@@ -671,7 +694,11 @@ impl HandSim {
     }
 
     /// Advances the hand by `h` seconds (see the module docs for the
-    /// staggering with the FE object) and returns the new state.
+    /// staggering with the FE object) and returns the new state. Every
+    /// input is checked before any is applied: on an error (a non-finite
+    /// target, effort limit, wrench, stiffness or base pose, a negative
+    /// effort limit, a vector of the wrong length) nothing changes, not even
+    /// the targets of the joints before the bad one.
     pub fn step(&mut self, h: f64, inputs: &HandInputs) -> Result<&HandState, HandError> {
         if !(h.is_finite() && h > 0.0) {
             return Err(HandError::BadInput {
@@ -692,20 +719,88 @@ impl HandSim {
                 });
             }
         }
+        // Validate every input before anything is applied: a rejected step
+        // leaves targets, set-points, the base pose and the bodies untouched.
+        for (ji, t) in inputs.targets.iter().enumerate() {
+            if let Some(t) = t {
+                if self.servos[ji].is_some() && !t.is_finite() {
+                    return Err(HandError::BadInput {
+                        what: format!(
+                            "target of joint `{}` is not finite",
+                            self.model.joints[ji].name
+                        ),
+                    });
+                }
+            }
+        }
+        for (ji, e) in inputs.max_effort.iter().enumerate() {
+            if let Some(e) = e {
+                if !(*e >= 0.0 && e.is_finite()) {
+                    return Err(HandError::BadInput {
+                        what: format!(
+                            "max_effort of joint `{}` = {e}: expected a finite value >= 0",
+                            self.model.joints[ji].name
+                        ),
+                    });
+                }
+            }
+        }
+        for (li, w) in inputs.external_wrenches.iter().enumerate() {
+            if !(w.force.iter().chain(w.torque.iter()).all(|x| x.is_finite())) {
+                return Err(HandError::BadInput {
+                    what: format!(
+                        "external wrench on link `{}` is not finite",
+                        self.model.links[li].name
+                    ),
+                });
+            }
+        }
+        for (li, k) in inputs.contact_stiffness.iter().enumerate() {
+            if let Some(k) = k {
+                if !k.iter().all(|x| x.is_finite()) {
+                    return Err(HandError::BadInput {
+                        what: format!(
+                            "contact stiffness of link `{}` is not finite",
+                            self.model.links[li].name
+                        ),
+                    });
+                }
+            }
+        }
+        if let Some(b) = inputs.base_pose {
+            if !(b.translation.vector.iter().all(|x| x.is_finite())
+                && b.rotation.coords.iter().all(|x| x.is_finite()))
+            {
+                return Err(HandError::BadInput {
+                    what: "base pose is not finite".into(),
+                });
+            }
+        }
         // Targets and set-points (velocity and acceleration limited).
         let omega_servo = 2.0 * std::f64::consts::PI * self.options.servo_bandwidth;
+        let dynamic = self.options.mode == SimMode::Dynamic;
         for ji in 0..nj {
             let Some(s) = self.servos[ji].as_mut() else {
                 continue;
             };
             let j = &self.model.joints[ji];
             if let Some(Some(t)) = inputs.targets.get(ji) {
-                if !t.is_finite() {
-                    return Err(HandError::BadInput {
-                        what: format!("target of joint `{}` is not finite", j.name),
-                    });
+                let target = j.clamp(*t);
+                // A stalled servo's set-point runs ahead of the joint (into
+                // the object). A new target on the other side of the joint
+                // restarts the profile from the measured position and rate,
+                // with a fresh integral: the servo then moves towards the new
+                // target at once instead of first pushing the old way (with
+                // the new command's effort limit) until its set-point has
+                // come back to the joint, as a ros2_control trajectory
+                // controller starts a new goal from the current state.
+                let q = self.state.joint_positions[ji];
+                if dynamic && (s.setpoint - q) * (target - q) < 0.0 {
+                    s.setpoint = q;
+                    s.setpoint_rate = self.state.joint_velocities[ji];
+                    s.integral = 0.0;
                 }
-                s.target = j.clamp(*t);
+                s.target = target;
             }
             let vmax = j
                 .limits
@@ -728,25 +823,8 @@ impl HandSim {
             s.setpoint_accel = (step / h - s.setpoint_rate) / h;
             s.setpoint_rate = step / h;
         }
-        for (li, w) in inputs.external_wrenches.iter().enumerate() {
-            if !(w.force.iter().chain(w.torque.iter()).all(|x| x.is_finite())) {
-                return Err(HandError::BadInput {
-                    what: format!(
-                        "external wrench on link `{}` is not finite",
-                        self.model.links[li].name
-                    ),
-                });
-            }
-        }
         let base_prev = self.base_pose;
         if let Some(b) = inputs.base_pose {
-            if !(b.translation.vector.iter().all(|x| x.is_finite())
-                && b.rotation.coords.iter().all(|x| x.is_finite()))
-            {
-                return Err(HandError::BadInput {
-                    what: "base pose is not finite".into(),
-                });
-            }
             self.base_pose = b;
         }
         // Base twist over this step (backward difference) and its change.
