@@ -35,6 +35,7 @@ use rheograsp::grasp::script::{resolve_trial, run_grasp, GraspObserver, GraspRun
 use rheograsp::grasp::surface::{boundary_facets, dents, node_normals};
 use rheograsp::grasp::{GraspError, GraspSim, GraspTrialConfig};
 use rheograsp::material::presets::MaterialPresets;
+use rheograsp::material::FiveElement;
 use std::path::Path;
 
 const R: f64 = 0.03; // dome radius (m)
@@ -44,8 +45,19 @@ const SIDE_L: [f64; 2] = [0.045, 0.035];
 const MID_L: [f64; 2] = [0.03, 0.025];
 
 fn trial() -> GraspTrial {
+    trial_of(None)
+}
+
+/// The shipped trial, one sample per step; `uniform`: the whole dome of
+/// that material.
+fn trial_of(uniform: Option<&str>) -> GraspTrial {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/grasp/three-finger-semicircle.toml");
     let mut v: toml::Value = toml::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    if let Some(m) = uniform {
+        for key in ["material", "material_top"] {
+            v["scene"]["object"][key] = toml::Value::String(m.into());
+        }
+    }
     // one sample per physics step
     let dt = v["scene"]["dt"].as_float().unwrap();
     v["output"]["sample_interval"] = toml::Value::Float(dt);
@@ -114,7 +126,10 @@ impl GraspObserver for Record {
 }
 
 fn run() -> (GraspTrial, GraspRun, Record) {
-    let trial = trial();
+    run_of(trial())
+}
+
+fn run_of(trial: GraspTrial) -> (GraspTrial, GraspRun, Record) {
     let mut rec = Record::default();
     let run = run_grasp(&trial, &mut rec, |_| {}).unwrap();
     (trial, run, rec)
@@ -193,7 +208,7 @@ fn fingers_follow_the_hand_computed_geometry_and_touch_when_it_says() {
             "{f}: onset {onset} s, geometry says {first} s"
         );
         let loss = c.loss.unwrap_or_else(|| panic!("{f} never let go"));
-        assert!(loss > 1.7 && loss < 2.4, "{f}: loss at {loss} s");
+        assert!(loss > 2.2 && loss < 2.9, "{f}: loss at {loss} s");
         assert!(c.peak_force > 0.05, "{f}: peak {} N", c.peak_force);
         // the peak indentation the script commands: 1.5 mm (middle), 2 mm (sides)
         let peak = ind.iter().map(|d| d[k]).fold(0.0, f64::max);
@@ -210,13 +225,13 @@ fn fingers_follow_the_hand_computed_geometry_and_touch_when_it_says() {
         run.contact_links.iter().position(|l| l == "left_distal").unwrap(),
         run.contact_links.iter().position(|l| l == "right_distal").unwrap(),
     );
-    let s = run.samples.iter().find(|s| (s.t - 1.2).abs() < 1e-9).unwrap();
+    let s = run.samples.iter().find(|s| (s.t - 1.7).abs() < 1e-9).unwrap();
     let (fl, fr) = (Vector3::from(s.link_forces[il]), Vector3::from(s.link_forces[ir]));
     assert!(
         (fl.x + fr.x).abs() < 0.05 * fl.norm() && (fl.z - fr.z).abs() < 0.05 * fl.norm(),
         "left {fl:?}, right {fr:?}"
     );
-    assert!(fl.x > 0.0 && fr.x < 0.0, "the side fingers are pushed outwards");
+    assert!(fl.x < 0.0 && fr.x > 0.0, "the side fingers are pushed outwards");
 }
 
 #[test]
@@ -225,7 +240,7 @@ fn quasi_static_balance_during_the_hold() {
     let weight = run.object_mass * 9.81;
     let mut checked = 0;
     for (k, s) in run.samples.iter().enumerate() {
-        if !(s.t > 0.8 && s.t < 1.65) {
+        if !(s.t > 1.3 && s.t < 2.15) {
             continue;
         }
         let (fs, ms) = rec.support[k];
@@ -344,7 +359,7 @@ fn residual_dent_under_each_finger_matches_a_plain_world_on_the_recorded_paths()
 /// exactly: over a step of constant rate ε̇ a Maxwell branch goes
 /// σ ← σ e^{−rΔ} + c ε̇ (1 − e^{−rΔ}), r = E/c; the dashpot adds c3 ε̇.
 /// Returns the total stress at every sample.
-fn five_element_stress(p: &rheograsp::material::FiveElement, t: &[f64], eps: &[f64]) -> Vec<f64> {
+fn five_element_stress(p: &FiveElement, t: &[f64], eps: &[f64]) -> Vec<f64> {
     assert!(p.alpha1 == 0.0 && p.alpha2 == 0.0, "single-modulus presets only");
     let mut s = [0.0, 0.0];
     let mut out = vec![0.0];
@@ -360,43 +375,118 @@ fn five_element_stress(p: &rheograsp::material::FiveElement, t: &[f64], eps: &[f
     out
 }
 
-#[test]
-fn each_finger_relaxes_as_its_own_material_during_the_hold() {
-    let (trial, run, _) = run();
-    let presets = MaterialPresets::shipped();
-    let o = &trial.config.scene.object;
-    let body = presets.get(&o.material).unwrap().params;
-    let cap = presets.get(o.material_top.as_ref().unwrap()).unwrap().params;
-    let ind = indentations(&run);
+/// Force relaxation F(t₂)/F(t₁) of each finger over its window (the middle
+/// finger alone on the cap during "press", the side fingers during the
+/// hold, the middle one still), from the FE run and from the 1D model of
+/// each material driven by that finger's nominal indentation.
+struct Relaxation {
+    fe: [f64; 3],
+    body_1d: [f64; 3],
+    cap_1d: [f64; 3],
+}
+
+fn relaxation(run: &GraspRun, body: &FiveElement, cap: &FiveElement) -> Relaxation {
+    let ind = indentations(run);
     let t: Vec<f64> = run.samples.iter().map(|s| s.t).collect();
-    let (t1, t2) = (0.75, 1.65); // every finger at rest (close ends by 0.6 s)
-    let k1 = t.iter().position(|&x| (x - t1).abs() < 1e-9).unwrap();
-    let k2 = t.iter().position(|&x| (x - t2).abs() < 1e-9).unwrap();
-    let ratio_1d = |p: &rheograsp::material::FiveElement, k: usize| {
-        let eps: Vec<f64> = ind.iter().map(|d| d[k]).collect();
-        let s = five_element_stress(p, &t, &eps);
-        s[k2] / s[k1]
-    };
+    let at = |x: f64| t.iter().position(|&y| (y - x).abs() < 1e-9).unwrap();
     let force = |f: &str, k: usize| {
         let i = run.contact_links.iter().position(|l| l == f).unwrap();
         Vector3::from(run.samples[k].link_forces[i]).norm()
     };
-    let mut report = Vec::new();
+    let mut out = Relaxation {
+        fe: [0.0; 3],
+        body_1d: [0.0; 3],
+        cap_1d: [0.0; 3],
+    };
     for (k, f) in FINGERS.iter().enumerate() {
-        // the fingers really are at rest over the window
-        assert!((ind[k1][k] - ind[k2][k]).abs() < 1e-12, "{f} moves in the hold");
-        let fe = force(f, k2) / force(f, k1);
-        let own = if k == 1 { ratio_1d(&cap, k) } else { ratio_1d(&body, k) };
-        let other = if k == 1 { ratio_1d(&body, k) } else { ratio_1d(&cap, k) };
-        report.push(format!("{f}: FE {fe:.4}, own 1D {own:.4}, other 1D {other:.4}"));
-        // the two materials' figures are far apart ...
-        assert!((own - other).abs() > 0.15, "{}", report.join("; "));
-        // ... and the finger follows its own material
-        let tol = if k == 1 { 0.35 } else { 0.15 };
+        let (k1, k2) = if k == 1 {
+            (at(0.32), at(0.78))
+        } else {
+            (at(1.25), at(2.15))
+        };
+        assert!((ind[k1][k] - ind[k2][k]).abs() < 1e-12, "{f} moves in its window");
+        if k == 1 {
+            for kk in k1..=k2 {
+                assert!(force("left_distal", kk) == 0.0 && force("right_distal", kk) == 0.0);
+            }
+        }
+        let eps: Vec<f64> = ind.iter().map(|d| d[k]).collect();
+        let ratio_1d = |p: &FiveElement| {
+            let s = five_element_stress(p, &t, &eps);
+            s[k2] / s[k1]
+        };
+        out.fe[k] = force(f, k2) / force(f, k1);
+        out.body_1d[k] = ratio_1d(body);
+        out.cap_1d[k] = ratio_1d(cap);
+    }
+    out
+}
+
+/// The two materials show in the fingers' force relaxation (module docs).
+/// Uniform domes first: there every finger relaxes as the 1D model of the
+/// material says (within a tenth of the gap between the two materials'
+/// figures; measured: 0.1 % for the side fingers, 6 % for the middle one,
+/// whose contact patch grows during its ramp). Then the two-material dome:
+/// the side fingers relax as the body (within 15 % of the gap; measured
+/// 10 %: the cap above them does not relax), the middle finger between the
+/// two, nearer its cap (measured 35 % of the way towards the body: the
+/// stress under a 10 mm contact reaches through the 8 mm cap), and each far
+/// from what it does on a dome of the other material.
+#[test]
+fn each_finger_relaxes_as_its_own_material_while_it_holds() {
+    let base = trial();
+    let presets = MaterialPresets::shipped();
+    let o = &base.config.scene.object;
+    let (body_name, cap_name) = (o.material.clone(), o.material_top.clone().unwrap());
+    let body = presets.get(&body_name).unwrap().params;
+    let cap = presets.get(&cap_name).unwrap().params;
+    let mut report = Vec::new();
+    let mut uniform = Vec::new();
+    for (name, is_body) in [(&body_name, true), (&cap_name, false)] {
+        let (_, run, _) = run_of(trial_of(Some(name)));
+        let r = relaxation(&run, &body, &cap);
+        for (k, f) in FINGERS.iter().enumerate() {
+            let (own, other) = if is_body {
+                (r.body_1d[k], r.cap_1d[k])
+            } else {
+                (r.cap_1d[k], r.body_1d[k])
+            };
+            report.push(format!(
+                "uniform {name}, {f}: FE {:.4}, 1D {own:.4} (other material {other:.4})",
+                r.fe[k]
+            ));
+            assert!((own - other).abs() > 0.1, "{}", report.join("\n"));
+            assert!(
+                (r.fe[k] - own).abs() < 0.1 * (own - other).abs(),
+                "{}",
+                report.join("\n")
+            );
+        }
+        uniform.push(r.fe);
+    }
+    let (_, run, _) = run();
+    let r = relaxation(&run, &body, &cap);
+    for (k, f) in FINGERS.iter().enumerate() {
+        let (own, other, tol, on_other) = if k == 1 {
+            (r.cap_1d[k], r.body_1d[k], 0.5, uniform[0][k])
+        } else {
+            (r.body_1d[k], r.cap_1d[k], 0.15, uniform[1][k])
+        };
+        let gap = (own - other).abs();
+        report.push(format!(
+            "two materials, {f}: FE {:.4}, own material 1D {own:.4}, other 1D {other:.4}",
+            r.fe[k]
+        ));
+        assert!((r.fe[k] - own).abs() < tol * gap, "{}", report.join("\n"));
         assert!(
-            (fe - own).abs() < tol * (own - other).abs(),
+            (r.fe[k] - other).abs() > (r.fe[k] - own).abs(),
             "{}",
-            report.join("; ")
+            report.join("\n")
+        );
+        assert!(
+            (r.fe[k] - on_other).abs() > 0.5 * gap,
+            "{f}: the same as on a uniform dome of the other material\n{}",
+            report.join("\n")
         );
     }
     eprintln!("{}", report.join("\n"));
