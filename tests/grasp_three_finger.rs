@@ -51,7 +51,8 @@ fn trial() -> GraspTrial {
 /// The shipped trial, one sample per step; `uniform`: the whole dome of
 /// that material.
 fn trial_of(uniform: Option<&str>) -> GraspTrial {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/grasp/three-finger-semicircle.toml");
+    let path =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("config/grasp/three-finger-semicircle.toml");
     let mut v: toml::Value = toml::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
     if let Some(m) = uniform {
         for key in ["material", "material_top"] {
@@ -98,7 +99,15 @@ impl GraspObserver for Record {
                 .collect(),
         );
         self.contacts.push(sim.finger_contacts());
-        let origin = |l: &str| poses.iter().find(|(n, _)| n == l).unwrap().1.translation.vector;
+        let origin = |l: &str| {
+            poses
+                .iter()
+                .find(|(n, _)| n == l)
+                .unwrap()
+                .1
+                .translation
+                .vector
+        };
         self.wrenches.push(
             sim.link_wrenches()
                 .iter()
@@ -141,14 +150,20 @@ fn run_of(trial: GraspTrial) -> (GraspTrial, GraspRun, Record) {
 fn tips(q: &dyn Fn(&str) -> f64, z_b: f64) -> [(Vector2<f64>, Vector2<f64>, f64); 3] {
     let side = |sign: f64, a: f64, b: f64| {
         // sign −1: left (base at −60 mm, curls towards +x)
-        let knuckle = Vector2::new(sign * SIDE_X - sign * SIDE_L[0] * a.sin(), z_b - SIDE_L[0] * a.cos());
-        let tip = knuckle + Vector2::new(-sign * SIDE_L[1] * (a + b).sin(), -SIDE_L[1] * (a + b).cos());
+        let knuckle = Vector2::new(
+            sign * SIDE_X - sign * SIDE_L[0] * a.sin(),
+            z_b - SIDE_L[0] * a.cos(),
+        );
+        let tip = knuckle
+            + Vector2::new(
+                -sign * SIDE_L[1] * (a + b).sin(),
+                -SIDE_L[1] * (a + b).cos(),
+            );
         (knuckle, tip, -sign * (a + b))
     };
     let (m1, m2) = (q("middle_proximal_joint"), q("middle_distal_joint"));
     let knuckle = Vector2::new(-MID_L[0] * m1.sin(), z_b - MID_L[0] * m1.cos());
-    let mid = knuckle
-        + Vector2::new(-MID_L[1] * (m1 + m2).sin(), -MID_L[1] * (m1 + m2).cos());
+    let mid = knuckle + Vector2::new(-MID_L[1] * (m1 + m2).sin(), -MID_L[1] * (m1 + m2).cos());
     [
         side(-1.0, q("left_proximal_joint"), q("left_distal_joint")),
         (knuckle, mid, -(m1 + m2)),
@@ -164,9 +179,8 @@ fn indentations(run: &GraspRun) -> Vec<[f64; 3]> {
     run.samples
         .iter()
         .map(|s| {
-            let q = |n: &str| {
-                s.joint_positions[run.joint_names.iter().position(|j| j == n).unwrap()]
-            };
+            let q =
+                |n: &str| s.joint_positions[run.joint_names.iter().position(|j| j == n).unwrap()];
             let t = tips(&q, s.base_xyz[2]);
             [0, 1, 2].map(|k| (R + TIP - t[k].1.norm()).max(0.0))
         })
@@ -185,7 +199,12 @@ fn fingers_follow_the_hand_computed_geometry_and_touch_when_it_says() {
         let t = tips(&q, s.base_xyz[2]);
         for (k, f) in FINGERS.iter().enumerate() {
             let (_, p, a) = poses.iter().find(|(n, _, _)| n == f).unwrap();
-            assert!((p - t[k].0).norm() < 1e-12, "t = {}: {f} at {p:?}, by hand {:?}", s.t, t[k].0);
+            assert!(
+                (p - t[k].0).norm() < 1e-12,
+                "t = {}: {f} at {p:?}, by hand {:?}",
+                s.t,
+                t[k].0
+            );
             let da = (a - t[k].2).sin().abs();
             assert!(da < 1e-12, "t = {}: {f} angle {a} vs {}", s.t, t[k].2);
         }
@@ -213,25 +232,49 @@ fn fingers_follow_the_hand_computed_geometry_and_touch_when_it_says() {
         // the peak indentation the script commands: 1.5 mm (middle), 2 mm (sides)
         let peak = ind.iter().map(|d| d[k]).fold(0.0, f64::max);
         let want = if k == 1 { 1.5e-3 } else { 1.95e-3 };
-        assert!((peak - want).abs() < 1e-4, "{f}: nominal indentation {peak} m");
+        assert!(
+            (peak - want).abs() < 1e-4,
+            "{f}: nominal indentation {peak} m"
+        );
     }
     // the proximal phalanges and the palm stay clear
-    for l in ["left_proximal", "right_proximal", "middle_proximal", "palm_link"] {
+    for l in [
+        "left_proximal",
+        "right_proximal",
+        "middle_proximal",
+        "palm_link",
+    ] {
         let c = run.contacts.iter().find(|c| c.link == l).unwrap();
         assert!(c.onset.is_none(), "{l} touched: {c:?}");
     }
     // the side fingers close symmetrically: mirror forces
     let (il, ir) = (
-        run.contact_links.iter().position(|l| l == "left_distal").unwrap(),
-        run.contact_links.iter().position(|l| l == "right_distal").unwrap(),
+        run.contact_links
+            .iter()
+            .position(|l| l == "left_distal")
+            .unwrap(),
+        run.contact_links
+            .iter()
+            .position(|l| l == "right_distal")
+            .unwrap(),
     );
-    let s = run.samples.iter().find(|s| (s.t - 1.7).abs() < 1e-9).unwrap();
-    let (fl, fr) = (Vector3::from(s.link_forces[il]), Vector3::from(s.link_forces[ir]));
+    let s = run
+        .samples
+        .iter()
+        .find(|s| (s.t - 1.7).abs() < 1e-9)
+        .unwrap();
+    let (fl, fr) = (
+        Vector3::from(s.link_forces[il]),
+        Vector3::from(s.link_forces[ir]),
+    );
     assert!(
         (fl.x + fr.x).abs() < 0.05 * fl.norm() && (fl.z - fr.z).abs() < 0.05 * fl.norm(),
         "left {fl:?}, right {fr:?}"
     );
-    assert!(fl.x < 0.0 && fr.x > 0.0, "the side fingers are pushed outwards");
+    assert!(
+        fl.x < 0.0 && fr.x > 0.0,
+        "the side fingers are pushed outwards"
+    );
 }
 
 #[test]
@@ -256,7 +299,11 @@ fn quasi_static_balance_during_the_hold() {
         let g = Vector3::new(0.0, 0.0, -weight);
         f += g;
         m += rec.centroid[k].cross(&g);
-        assert!(f.norm() < 2e-3 * scale, "t = {}: force sum {f:?} (scale {scale} N)", s.t);
+        assert!(
+            f.norm() < 2e-3 * scale,
+            "t = {}: force sum {f:?} (scale {scale} N)",
+            s.t
+        );
         assert!(m.norm() < 2e-3 * scale * R, "t = {}: moment sum {m:?}", s.t);
         checked += 1;
     }
@@ -288,7 +335,12 @@ fn residual_dent_under_each_finger_matches_a_plain_world_on_the_recorded_paths()
                 .zip(&rec.poses)
                 .map(|(&t, poses)| {
                     let (_, p, a) = poses.iter().find(|(n, _, _)| n == link).unwrap();
-                    Waypoint { t, x: p.x, y: p.y, angle: *a }
+                    Waypoint {
+                        t,
+                        x: p.x,
+                        y: p.y,
+                        angle: *a,
+                    }
                 })
                 .collect();
             i.path = Arc::new(IPath::new(&i.name, wps).unwrap());
@@ -360,7 +412,10 @@ fn residual_dent_under_each_finger_matches_a_plain_world_on_the_recorded_paths()
 /// σ ← σ e^{−rΔ} + c ε̇ (1 − e^{−rΔ}), r = E/c; the dashpot adds c3 ε̇.
 /// Returns the total stress at every sample.
 fn five_element_stress(p: &FiveElement, t: &[f64], eps: &[f64]) -> Vec<f64> {
-    assert!(p.alpha1 == 0.0 && p.alpha2 == 0.0, "single-modulus presets only");
+    assert!(
+        p.alpha1 == 0.0 && p.alpha2 == 0.0,
+        "single-modulus presets only"
+    );
     let mut s = [0.0, 0.0];
     let mut out = vec![0.0];
     for k in 1..t.len() {
@@ -404,7 +459,10 @@ fn relaxation(run: &GraspRun, body: &FiveElement, cap: &FiveElement) -> Relaxati
         } else {
             (at(1.25), at(2.15))
         };
-        assert!((ind[k1][k] - ind[k2][k]).abs() < 1e-12, "{f} moves in its window");
+        assert!(
+            (ind[k1][k] - ind[k2][k]).abs() < 1e-12,
+            "{f} moves in its window"
+        );
         if k == 1 {
             for kk in k1..=k2 {
                 assert!(force("left_distal", kk) == 0.0 && force("right_distal", kk) == 0.0);
