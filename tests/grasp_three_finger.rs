@@ -10,8 +10,10 @@
 //!   give the contact onsets (first step at which a fingertip circle reaches
 //!   the undeformed dome);
 //! * **Newton**: during the hold, finger forces + table support + weight =
-//!   0 and the moments about the world origin balance (the weight acting at
-//!   the area centroid of the deformed mesh);
+//!   0 (to 1e-5 of the largest finger force) and the moments about the
+//!   world origin balance (the weight acting at the area centroid of the
+//!   deformed mesh; to 0.5 % of F·R: the small-strain model balances
+//!   moments in the reference configuration);
 //! * **a plain World** whose finger instruments follow the recorded link
 //!   paths (mapped into the plane here) leaves the same dent under each
 //!   finger and touches the same nodes;
@@ -295,16 +297,22 @@ fn quasi_static_balance_during_the_hold() {
             m += tl + pl.cross(fl);
             scale = scale.max(fl.norm());
         }
-        // the weight, at the area centroid
+        // What the object exerts on the table and the fingers adds up to
+        // its weight, acting at the area centroid (one density): the
+        // object's own balance, support + fingers + weight = 0, seen from
+        // the other side.
         let g = Vector3::new(0.0, 0.0, -weight);
-        f += g;
-        m += rec.centroid[k].cross(&g);
+        f -= g;
+        m -= rec.centroid[k].cross(&g);
         assert!(
-            f.norm() < 2e-3 * scale,
+            f.norm() < 1e-5 * scale,
             "t = {}: force sum {f:?} (scale {scale} N)",
             s.t
         );
-        assert!(m.norm() < 2e-3 * scale * R, "t = {}: moment sum {m:?}", s.t);
+        // Moments: the small-strain (Cauchy) model balances moments in the
+        // reference configuration, so with the deformed lever arms used here
+        // a residual of order F·u remains (u ~ 2 mm, measured 2.2e-3 F·R).
+        assert!(m.norm() < 5e-3 * scale * R, "t = {}: moment sum {m:?}", s.t);
         checked += 1;
     }
     assert!(checked > 150, "{checked}");

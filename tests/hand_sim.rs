@@ -733,8 +733,9 @@ fn a_rejected_command_leaves_every_set_point_unchanged() {
 /// a contact spring (2·10⁴ N/m at q = 20 mm) stalls at 5 N while the
 /// set-point runs on to the closed target. An "open" command that gives no
 /// effort limit must (a) move open at once — the joint never closes further
-/// into the contact and the drive never pushes closed as hard as the 5 N of
-/// the stall (before the fix it pushed 20 N closed, 1 mm deeper) — and
+/// into the contact, the drive never pushes closed as hard as the 5 N of
+/// the stall and the finger is out of the contact within 40 ms (before the
+/// fix it pushed 20 N closed, 1 mm deeper, for 0.2 s) — and
 /// (b) use the URDF's 20 N limit, not the last command's 5 N: once out of
 /// contact a 10 N closing load (more than 5 N) is held at the open target.
 #[test]
@@ -763,7 +764,8 @@ fn open_after_a_stall_moves_open_at_once_with_the_urdf_effort() {
     let mut open = s.targets_by_name(&[("slide", 0.03)]).unwrap();
     let mut min_effort = f64::INFINITY;
     let mut reached = None;
-    for step in 0..600 {
+    let mut left = None;
+    for step in 0..800 {
         let q = s.state().joint_positions[i];
         // 10 N closing load (−y) once the finger has left the contact
         let load = if q > q_wall + 1e-3 { -10.0 } else { 0.0 };
@@ -781,15 +783,23 @@ fn open_after_a_stall_moves_open_at_once_with_the_urdf_effort() {
         if reached.is_none() && (q - 0.03).abs() < 5e-5 {
             reached = Some(step);
         }
+        if left.is_none() && q > q_wall + 1e-3 {
+            left = Some(step);
+        }
         open.targets = Vec::new();
     }
     assert!(
         min_effort > -5.0 - 1e-9,
         "the drive pushed closed with {min_effort} N after the open command"
     );
-    // 10 mm at the 0.1 m/s limit: 0.1 s plus the profile's ramps
+    // out of the contact (1.25 mm) within 40 ms: before the fix the
+    // set-point needed 0.2 s to come back from the closed target
+    let left = left.expect("never left the contact");
+    assert!(left < 40, "left the contact after {left} steps");
+    // at the target once the servo's integral has taken up the 10 N load
+    // (a proportional error of 10 N / (m ω²) ≈ 8 mm when it comes)
     let reached = reached.expect("the open target was never reached");
-    assert!(reached < 200, "reached after {reached} steps");
+    assert!(reached < 600, "reached after {reached} steps");
     let st = s.state();
     assert!((st.joint_positions[i] - 0.03).abs() < 5e-5);
     assert!(
