@@ -68,6 +68,9 @@ fn trial_of(uniform: Option<&str>) -> GraspTrial {
     resolve_trial(cfg, &path.display().to_string(), path.parent().unwrap()).unwrap()
 }
 
+/// Force on a link (N), torque about its origin (N m), its origin (m); world.
+type LinkWrench = (Vector3<f64>, Vector3<f64>, Vector3<f64>);
+
 /// What the observer keeps of every step.
 #[derive(Default)]
 struct Record {
@@ -79,7 +82,7 @@ struct Record {
     /// Per step: finger wrench (force, torque about the link origin) and
     /// link origin, world frame, per contact link; table force and moment
     /// about the world origin; the object's area centroid (world).
-    wrenches: Vec<Vec<(Vector3<f64>, Vector3<f64>, Vector3<f64>)>>,
+    wrenches: Vec<Vec<LinkWrench>>,
     support: Vec<(Vector3<f64>, Vector3<f64>)>,
     centroid: Vec<Vector3<f64>>,
     t: Vec<f64>,
