@@ -17,6 +17,7 @@ import os
 import random
 import struct
 import time
+import types
 from dataclasses import dataclass, field
 from typing import List
 
@@ -236,6 +237,27 @@ class JointTrajectory(IdlStruct, typename="trajectory_msgs::msg::dds_::JointTraj
     points: sequence[JointTrajectoryPoint] = field(default_factory=list)
 
 
+@dataclass
+class Twist(IdlStruct, typename="geometry_msgs::msg::dds_::Twist_"):
+    linear: Vector3 = field(default_factory=Vector3)
+    angular: Vector3 = field(default_factory=Vector3)
+
+
+@dataclass
+class MultiDOFJointTrajectoryPoint(IdlStruct, typename="trajectory_msgs::msg::dds_::MultiDOFJointTrajectoryPoint_"):
+    transforms: sequence[Transform] = field(default_factory=list)
+    velocities: sequence[Twist] = field(default_factory=list)
+    accelerations: sequence[Twist] = field(default_factory=list)
+    time_from_start: Duration = field(default_factory=Duration)
+
+
+@dataclass
+class MultiDOFJointTrajectory(IdlStruct, typename="trajectory_msgs::msg::dds_::MultiDOFJointTrajectory_"):
+    header: Header = field(default_factory=Header)
+    joint_names: sequence[str] = field(default_factory=list)
+    points: sequence[MultiDOFJointTrajectoryPoint] = field(default_factory=list)
+
+
 # --- actions and services --------------------------------------------------
 
 
@@ -291,60 +313,115 @@ class GripperCommand_Feedback(IdlStruct, typename="control_msgs::action::dds_::G
     reached_goal: bool = False
 
 
-# rmw_cyclonedds puts {uint64 client guid; int64 sequence number} in front of
-# every request and reply payload; modelled here as two leading members.
+@dataclass
+class JointTolerance(IdlStruct, typename="control_msgs::msg::dds_::JointTolerance_"):
+    name: str = ""
+    position: float64 = 0.0
+    velocity: float64 = 0.0
+    acceleration: float64 = 0.0
 
 
 @dataclass
-class GripperCommand_SendGoal_Request(IdlStruct, typename="control_msgs::action::dds_::GripperCommand_SendGoal_Request_"):
-    client_guid: uint64 = 0
-    sequence_number: int64 = 0
-    goal_id: UUID = field(default_factory=UUID)
-    goal: GripperCommand_Goal = field(default_factory=GripperCommand_Goal)
+class JointComponentTolerance(IdlStruct, typename="control_msgs::msg::dds_::JointComponentTolerance_"):
+    joint_name: str = ""
+    component: uint16 = 0
+    position: float64 = 0.0
+    velocity: float64 = 0.0
+    acceleration: float64 = 0.0
 
 
 @dataclass
-class SendGoal_Response(IdlStruct, typename="control_msgs::action::dds_::GripperCommand_SendGoal_Response_"):
-    client_guid: uint64 = 0
-    sequence_number: int64 = 0
-    accepted: bool = False
-    stamp: Time = field(default_factory=Time)
+class FollowJointTrajectory_Goal(IdlStruct, typename="control_msgs::action::dds_::FollowJointTrajectory_Goal_"):
+    trajectory: JointTrajectory = field(default_factory=JointTrajectory)
+    multi_dof_trajectory: MultiDOFJointTrajectory = field(default_factory=MultiDOFJointTrajectory)
+    path_tolerance: sequence[JointTolerance] = field(default_factory=list)
+    component_path_tolerance: sequence[JointComponentTolerance] = field(default_factory=list)
+    goal_tolerance: sequence[JointTolerance] = field(default_factory=list)
+    component_goal_tolerance: sequence[JointComponentTolerance] = field(default_factory=list)
+    goal_time_tolerance: Duration = field(default_factory=Duration)
 
 
 @dataclass
-class GripperCommand_GetResult_Request(IdlStruct, typename="control_msgs::action::dds_::GripperCommand_GetResult_Request_"):
-    client_guid: uint64 = 0
-    sequence_number: int64 = 0
-    goal_id: UUID = field(default_factory=UUID)
+class FollowJointTrajectory_Result(IdlStruct, typename="control_msgs::action::dds_::FollowJointTrajectory_Result_"):
+    error_code: int32 = 0
+    error_string: str = ""
 
 
 @dataclass
-class GripperCommand_GetResult_Response(IdlStruct, typename="control_msgs::action::dds_::GripperCommand_GetResult_Response_"):
-    client_guid: uint64 = 0
-    sequence_number: int64 = 0
-    status: int8 = 0
-    result: GripperCommand_Result = field(default_factory=GripperCommand_Result)
+class FollowJointTrajectory_Feedback(IdlStruct, typename="control_msgs::action::dds_::FollowJointTrajectory_Feedback_"):
+    header: Header = field(default_factory=Header)
+    joint_names: sequence[str] = field(default_factory=list)
+    desired: JointTrajectoryPoint = field(default_factory=JointTrajectoryPoint)
+    actual: JointTrajectoryPoint = field(default_factory=JointTrajectoryPoint)
+    error: JointTrajectoryPoint = field(default_factory=JointTrajectoryPoint)
+    multi_dof_joint_names: sequence[str] = field(default_factory=list)
+    multi_dof_desired: MultiDOFJointTrajectoryPoint = field(default_factory=MultiDOFJointTrajectoryPoint)
+    multi_dof_actual: MultiDOFJointTrajectoryPoint = field(default_factory=MultiDOFJointTrajectoryPoint)
+    multi_dof_error: MultiDOFJointTrajectoryPoint = field(default_factory=MultiDOFJointTrajectoryPoint)
 
 
-@dataclass
-class GripperCommand_FeedbackMessage(IdlStruct, typename="control_msgs::action::dds_::GripperCommand_FeedbackMessage_"):
-    goal_id: UUID = field(default_factory=UUID)
-    feedback: GripperCommand_Feedback = field(default_factory=GripperCommand_Feedback)
+# Service request/reply payloads depend on the service mapping: rmw_cyclonedds
+# ("cyclone", the node's default) puts {uint64 client id; int64 sequence
+# number} in front of every request and reply; the "enhanced" mapping
+# (rmw_fastrtps) carries the request id out of band (the sample identity) and
+# the payload is the bare message. One function builds both variants, for
+# services and for the two services of an action.
+
+MAPPINGS = ("cyclone", "enhanced")
+_HEADER = [("client_guid", uint64, int), ("sequence_number", int64, int)]
 
 
-@dataclass
-class Trigger_Request(IdlStruct, typename="std_srvs::srv::dds_::Trigger_Request_"):
-    client_guid: uint64 = 0
-    sequence_number: int64 = 0
-    structure_needs_at_least_one_member: uint8 = 0
+def _struct(typename: str, fields):
+    """A Cyclone IDL dataclass named `typename` with `fields` = [(name, type, default factory)]."""
+
+    def body(ns):
+        ns["__annotations__"] = {name: typ for name, typ, _ in fields}
+        for name, _, default in fields:
+            ns[name] = field(default_factory=default)
+
+    return dataclass(types.new_class(typename.split("::")[-1], (IdlStruct,), {"typename": typename}, body))
 
 
-@dataclass
-class Trigger_Response(IdlStruct, typename="std_srvs::srv::dds_::Trigger_Response_"):
-    client_guid: uint64 = 0
-    sequence_number: int64 = 0
-    success: bool = False
-    message: str = ""
+def service_types(typename: str, request_fields, response_fields, mapping: str = "cyclone"):
+    """(request, reply) DDS types of service `typename` (e.g.
+    "std_srvs::srv::dds_::Trigger") with these message fields
+    ([(name, type, default factory)]), for `mapping`."""
+    if mapping not in MAPPINGS:
+        raise ValueError(f"service mapping {mapping!r}: expected one of {MAPPINGS}")
+    header = _HEADER if mapping == "cyclone" else []
+    return (_struct(typename + "_Request_", header + list(request_fields)),
+            _struct(typename + "_Response_", header + list(response_fields)))
+
+
+def trigger_types(mapping: str = "cyclone"):
+    """std_srvs/srv/Trigger (request, reply)."""
+    return service_types("std_srvs::srv::dds_::Trigger", [("structure_needs_at_least_one_member", uint8, int)],
+                         [("success", bool, bool), ("message", str, str)], mapping)
+
+
+class ActionTypes:
+    """The DDS types of action `package/action/<action>` for `mapping`:
+    send_goal and get_result (request, reply) pairs and the feedback message."""
+
+    def __init__(self, package: str, action: str, goal_cls, result_cls, feedback_cls, mapping: str = "cyclone"):
+        base = f"{package}::action::dds_::{action}"
+        self.goal_cls = goal_cls
+        self.send_goal = service_types(base + "_SendGoal", [("goal_id", UUID, UUID), ("goal", goal_cls, goal_cls)],
+                                       [("accepted", bool, bool), ("stamp", Time, Time)], mapping)
+        self.get_result = service_types(base + "_GetResult", [("goal_id", UUID, UUID)],
+                                        [("status", int8, int), ("result", result_cls, result_cls)], mapping)
+        self.feedback = _struct(base + "_FeedbackMessage_",
+                                [("goal_id", UUID, UUID), ("feedback", feedback_cls, feedback_cls)])
+
+
+def gripper_command_types(mapping: str = "cyclone") -> ActionTypes:
+    return ActionTypes("control_msgs", "GripperCommand", GripperCommand_Goal, GripperCommand_Result,
+                       GripperCommand_Feedback, mapping)
+
+
+def follow_joint_trajectory_types(mapping: str = "cyclone") -> ActionTypes:
+    return ActionTypes("control_msgs", "FollowJointTrajectory", FollowJointTrajectory_Goal,
+                       FollowJointTrajectory_Result, FollowJointTrajectory_Feedback, mapping)
 
 
 # --------------------------------------------------------------------------
@@ -390,13 +467,17 @@ def decode_cloud(msg: PointCloud2):
 
 class Peer:
     """A DDS participant with readers/writers on the node's topics, in the
-    node's namespace (`ns` "/" or "/robot1")."""
+    node's namespace (`ns` "/" or "/robot1"), using the node's service
+    mapping (`mapping`, "cyclone" by default)."""
 
-    def __init__(self, domain_id: int | None = None, ns: str = "/"):
+    def __init__(self, domain_id: int | None = None, ns: str = "/", mapping: str = "cyclone"):
         if domain_id is None:
             domain_id = int(os.environ.get("ROS_DOMAIN_ID", "0") or 0)
+        if mapping not in MAPPINGS:
+            raise ValueError(f"service mapping {mapping!r}: expected one of {MAPPINGS}")
         self.dp = DomainParticipant(domain_id)
         self.ns = "" if ns == "/" else ns.rstrip("/")
+        self.mapping = mapping
         self._topics = {}
         # rmw_cyclonedds client id: any 8 bytes unique per client
         self.client_guid = random.getrandbits(63)
@@ -424,6 +505,11 @@ class Peer:
         r = DataReader(self.dp, self.topic("rr", name + "Reply", resp_t), qos=qos_default())
         return w, r
 
+    def trigger(self, name: str):
+        """(request writer, reply reader, request type) of std_srvs/srv/Trigger service `name`."""
+        req_t, resp_t = trigger_types(self.mapping)
+        return (*self.service(name, req_t, resp_t), req_t)
+
     def next_seq(self) -> int:
         self._seq += 1
         return self._seq
@@ -439,44 +525,98 @@ class Peer:
                 time.sleep(0.02)
 
     def call(self, writer, reader, request, timeout: float = 10.0):
-        """Send a request (its header filled here) and wait for the reply
-        carrying the same header."""
-        request.client_guid = self.client_guid
-        request.sequence_number = self.next_seq()
+        """Send a request and wait for its reply. With the cyclone mapping
+        the header is filled here and the reply carrying it is returned;
+        with the enhanced mapping the request id travels out of band (which
+        Cyclone's Python API does not expose), so the first reply is taken:
+        one request in flight per reader."""
+        cyclone = self.mapping == "cyclone"
+        if cyclone:
+            request.client_guid = self.client_guid
+            request.sequence_number = self.next_seq()
+        else:
+            reader.take(N=1000)  # stale replies
         writer.write(request)
         t_end = time.monotonic() + timeout
         while time.monotonic() < t_end:
             for rep in reader.take(N=16):
-                if rep.client_guid == request.client_guid and rep.sequence_number == request.sequence_number:
+                if not cyclone or (rep.client_guid == request.client_guid
+                                   and rep.sequence_number == request.sequence_number):
                     return rep
             time.sleep(0.002)
         raise TimeoutError(f"no reply on {reader.topic.name} within {timeout} s")
 
 
-class GripperClient:
-    """control_msgs/action/GripperCommand client of `<ns>/rheograsp/gripper_cmd`."""
+class ActionClient:
+    """A client of action `name` (e.g. "rheograsp/gripper_cmd") with the
+    types of `types` (an ActionTypes)."""
 
-    def __init__(self, peer: Peer, action: str = "rheograsp/gripper_cmd"):
+    def __init__(self, peer: Peer, name: str, types: ActionTypes):
         self.peer = peer
-        base = f"{action}/_action/"
-        self.goal_w, self.goal_r = peer.service(base + "send_goal", GripperCommand_SendGoal_Request, SendGoal_Response)
-        self.res_w, self.res_r = peer.service(base + "get_result", GripperCommand_GetResult_Request,
-                                              GripperCommand_GetResult_Response)
-        self.feedback = peer.reader(base + "feedback", GripperCommand_FeedbackMessage, qos_default(10000))
+        self.types = types
+        base = f"{name}/_action/"
+        self.goal_w, self.goal_r = peer.service(base + "send_goal", *types.send_goal)
+        self.res_w, self.res_r = peer.service(base + "get_result", *types.get_result)
+        self.feedback = peer.reader(base + "feedback", types.feedback, qos_default(10000))
         self.status = peer.reader(base + "status", GoalStatusArray, qos_latched())
 
     def wait_ready(self, timeout: float = 20.0) -> None:
         Peer.wait_matched([self.goal_w, self.goal_r, self.res_w, self.res_r, self.feedback], timeout)
 
-    def run(self, position: float, max_effort: float, timeout: float = 30.0):
+    def send_goal(self, goal):
+        """Send `goal` (a *_Goal message); returns (accepted, goal id)."""
+        goal_id = UUID(uuid=[random.getrandbits(8) for _ in range(16)])
+        req_t = self.types.send_goal[0]
+        resp = self.peer.call(self.goal_w, self.goal_r, req_t(goal_id=goal_id, goal=goal))
+        return resp.accepted, goal_id
+
+    def get_result(self, goal_id, timeout: float = 30.0):
+        """Wait for the result; returns (status name, result, [feedback])."""
+        req_t = self.types.get_result[0]
+        res = self.peer.call(self.res_w, self.res_r, req_t(goal_id=goal_id), timeout)
+        feedback = [m.feedback for m in self.feedback.take(N=100000) if list(m.goal_id.uuid) == list(goal_id.uuid)]
+        return STATUS_NAMES.get(res.status, str(res.status)), res.result, feedback
+
+    def run(self, goal, timeout: float = 30.0):
         """Send a goal, collect feedback until the result; returns
         (accepted, status name, result, [feedback])."""
-        goal_id = UUID(uuid=[random.getrandbits(8) for _ in range(16)])
-        req = GripperCommand_SendGoal_Request(goal_id=goal_id, goal=GripperCommand_Goal(
-            command=GripperCommand(position=position, max_effort=max_effort)))
-        resp = self.peer.call(self.goal_w, self.goal_r, req)
-        if not resp.accepted:
+        accepted, goal_id = self.send_goal(goal)
+        if not accepted:
             return False, None, None, []
-        res = self.peer.call(self.res_w, self.res_r, GripperCommand_GetResult_Request(goal_id=goal_id), timeout)
-        feedback = [m.feedback for m in self.feedback.take(N=100000) if list(m.goal_id.uuid) == list(goal_id.uuid)]
-        return True, STATUS_NAMES.get(res.status, str(res.status)), res.result, feedback
+        return (True, *self.get_result(goal_id, timeout))
+
+
+class GripperClient(ActionClient):
+    """control_msgs/action/GripperCommand client of `<ns>/rheograsp/gripper_cmd`."""
+
+    def __init__(self, peer: Peer, action: str = "rheograsp/gripper_cmd"):
+        super().__init__(peer, action, gripper_command_types(peer.mapping))
+
+    def run(self, position: float, max_effort: float, timeout: float = 30.0):
+        goal = GripperCommand_Goal(command=GripperCommand(position=position, max_effort=max_effort))
+        return super().run(goal, timeout)
+
+
+class TrajectoryClient(ActionClient):
+    """control_msgs/action/FollowJointTrajectory client of
+    `<ns>/rheograsp/follow_joint_trajectory` (the interface MoveIt drives)."""
+
+    def __init__(self, peer: Peer, action: str = "rheograsp/follow_joint_trajectory"):
+        super().__init__(peer, action, follow_joint_trajectory_types(peer.mapping))
+
+
+def duration_of(seconds: float) -> Duration:
+    ns = round(seconds * 1e9)
+    return Duration(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def time_of_ns(ns: int) -> Time:
+    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def trajectory(joint_names, points, start_ns: int = 0) -> JointTrajectory:
+    """A JointTrajectory from [(time_from_start s, positions[, velocities])];
+    `start_ns` 0 = start on receipt."""
+    pts = [JointTrajectoryPoint(positions=list(p[1]), velocities=list(p[2]) if len(p) > 2 else [],
+                                time_from_start=duration_of(p[0])) for p in points]
+    return JointTrajectory(header=Header(stamp=time_of_ns(start_ns)), joint_names=list(joint_names), points=pts)

@@ -701,3 +701,378 @@ fn node_binary_restarts_after_kill_9() {
     drain.join().unwrap();
     assert!(status.success(), "SIGTERM: {status}");
 }
+
+/// The toy servo (tests/common_node) following a target r(t): dq/dt =
+/// sat(KP·(r − q), V_MAX), integrated with the node's step `h` the way the
+/// double steps (explicit Euler). An independent model of what the
+/// positions must be, given the target the trajectory defines.
+fn servo_response(q0: f64, h: f64, t_end: f64, r: impl Fn(f64) -> f64) -> Vec<f64> {
+    let mut q = q0;
+    let n = (t_end / h).ceil() as usize;
+    let mut out = Vec::with_capacity(n + 1);
+    out.push(q);
+    for k in 0..n {
+        let e = r(k as f64 * h) - q;
+        q += e.signum() * (KP * e.abs()).min(V_MAX) * h;
+        out.push(q);
+    }
+    out
+}
+
+/// (stamp s relative to `start_ns`, left position) of recorded /joint_states.
+fn stamped_positions(states: &Value, start_ns: i64) -> Vec<(f64, f64)> {
+    states
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|m| {
+            let t = (m["stamp_ns"].as_i64().unwrap() - start_ns) as f64 * 1e-9;
+            (t, f(&m["position"][0]))
+        })
+        .collect()
+}
+
+/// FollowJointTrajectory (what MoveIt drives) and the joint_trajectory
+/// topic, on the test double in real time. A single point q_f at T from
+/// the state at activation is a ramp of slope v = (q_f − q0)/T; the
+/// double's first-order servo (gain KP, not saturated as KP·|v|/KP < V_MAX)
+/// follows a ramp with the closed-form lag q(t) = r(t) − (v/KP)(1 − e^(−KP t)),
+/// so at the trajectory's time T it is |v|/KP (1 − e^(−KP T)) = 0.5 mm short
+/// of q_f: that is the tolerance at T. Each /joint_states is compared with
+/// the closed form at its own stamp within |v|·5 ms = 50 µm (the physics is
+/// paced to the wall clock: a late wake-up of a few ms shifts the target the
+/// trajectory is sampled at; one step is 1 ms).
+#[test]
+fn cyclone_follow_joint_trajectory_and_trajectory_topic() {
+    if !common_netns::have_cyclonedds()
+        || !common_netns::enter("cyclone_follow_joint_trajectory_and_trajectory_topic")
+    {
+        return;
+    }
+    let cfg = toy_config();
+    let h = 1.0 / cfg.clock.physics_rate;
+    let node = RunningNode::start(cfg.clone(), ToyGripper::new());
+    let (q_f, big_t, tol) = (0.03, 1.0, 2e-4);
+    let res = run_peer(&[
+        "trajectory",
+        &q_f.to_string(),
+        &big_t.to_string(),
+        &tol.to_string(),
+    ]);
+    assert!(node.alive());
+    node.stop();
+
+    let g = &res["goal"];
+    assert_eq!(g["accepted"], true);
+    assert_eq!(g["status"], "SUCCEEDED", "{}", g["error_string"]);
+    assert_eq!(g["error_code"].as_i64(), Some(0));
+    let v = (q_f - Q0) / big_t;
+    let lag = v.abs() / KP;
+    assert!(KP * lag < V_MAX, "the servo must not saturate for this test");
+    let closed_form = |t: f64| -> f64 {
+        if t <= 0.0 {
+            Q0
+        } else if t <= big_t {
+            Q0 + v * t - v / KP * (1.0 - (-KP * t).exp())
+        } else {
+            let e_t = -v / KP * (1.0 - (-KP * big_t).exp());
+            q_f + e_t * (-KP * (t - big_t)).exp()
+        }
+    };
+    let start = g["start_ns"].as_i64().unwrap();
+    let states = stamped_positions(&g["joint_states"], start);
+    assert!(states.len() > 100, "{} joint_states", states.len());
+    let track_tol = v.abs() * 0.005;
+    let mut worst: f64 = 0.0;
+    for &(t, q) in &states {
+        worst = worst.max((q - closed_form(t)).abs());
+        assert_close(&format!("q at t = {t:.3} s"), q, closed_form(t), track_tol);
+    }
+    eprintln!("trajectory: worst deviation from the closed form {worst:.2e} m");
+    // at the trajectory's time: within the servo lag of the final point
+    let (t_end, q_end) = states
+        .iter()
+        .copied()
+        .min_by(|a, b| (a.0 - big_t).abs().total_cmp(&(b.0 - big_t).abs()))
+        .unwrap();
+    assert!((t_end - big_t).abs() <= 0.006, "no state near T: {t_end}");
+    assert_close("q at T", q_end, q_f, lag + track_tol);
+    // the fingers did not move before the start stamp
+    for &(t, q) in states.iter().filter(|s| s.0 < -0.01) {
+        assert_close(&format!("q before the start ({t:.3} s)"), q, Q0, 1e-12);
+    }
+    // feedback: desired = the ramp at the feedback's stamp, error =
+    // desired − actual, both joints named
+    let fb = g["feedback"].as_array().unwrap();
+    let during: Vec<&Value> = fb
+        .iter()
+        .filter(|m| {
+            let t = (m["stamp_ns"].as_i64().unwrap() - start) as f64 * 1e-9;
+            t > 0.05 && t < big_t
+        })
+        .collect();
+    let monitor_rate = cfg.gripper.action_monitor_rate;
+    assert!(
+        during.len() as f64 >= 0.8 * big_t * monitor_rate,
+        "{} feedback messages while following",
+        during.len()
+    );
+    for m in during {
+        assert_eq!(
+            m["joint_names"],
+            serde_json::json!(["left_finger_joint", "right_finger_joint"])
+        );
+        let t = (m["stamp_ns"].as_i64().unwrap() - start) as f64 * 1e-9;
+        let (d, a, e) = (
+            f(&m["desired"][0]),
+            f(&m["actual"][0]),
+            f(&m["error"][0]),
+        );
+        assert_close("feedback desired", d, Q0 + v * t, v.abs() * 0.005);
+        assert_close("feedback error", e, d - a, 1e-12);
+        assert!(e.abs() <= lag + track_tol, "feedback error {e}");
+    }
+    assert_eq!(res["back"]["status"], "SUCCEEDED");
+    // 50 ms after T the closed form is still (lag·e^(−KP·0.05)) = 0.18 mm
+    // off, far above a 1e-9 m tolerance: GOAL_TOLERANCE_VIOLATED
+    let tight = &res["tight"];
+    assert_eq!(tight["accepted"], true);
+    assert_eq!(tight["status"], "ABORTED");
+    assert_eq!(tight["error_code"].as_i64(), Some(-5));
+    assert_eq!(res["bad_times_accepted"], false);
+
+    // the topic: cubic Hermite from the state at activation (zero velocity)
+    // to point 1, then between points 1 and 2 with their velocities; the
+    // servo response to it integrated independently here
+    let tp = &res["topic"];
+    let start = tp["start_ns"].as_i64().unwrap();
+    let states = stamped_positions(&tp["joint_states"], start);
+    let q_act = states
+        .iter()
+        .filter(|s| s.0 < 0.0)
+        .map(|s| s.1)
+        .last()
+        .expect("states before the start");
+    let hermite = |qa: f64, va: f64, qb: f64, vb: f64, dt: f64, s: f64| {
+        let (s2, s3) = (s * s, s * s * s);
+        (2.0 * s3 - 3.0 * s2 + 1.0) * qa
+            + (s3 - 2.0 * s2 + s) * dt * va
+            + (-2.0 * s3 + 3.0 * s2) * qb
+            + (s3 - s2) * dt * vb
+    };
+    let pts: Vec<(f64, f64, f64)> = tp["points"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| (f(&p[0]), f(&p[1][0]), f(&p[2][0])))
+        .collect();
+    let target = |t: f64| -> f64 {
+        let (t1, q1, v1) = pts[0];
+        let (t2, q2, v2) = pts[1];
+        if t < t1 {
+            hermite(q_act, 0.0, q1, v1, t1, t / t1)
+        } else if t < t2 {
+            hermite(q1, v1, q2, v2, t2 - t1, (t - t1) / (t2 - t1))
+        } else {
+            q2
+        }
+    };
+    let t_max = states.last().unwrap().0;
+    let q = servo_response(q_act, h, t_max + h, target);
+    let peak_speed = 0.02; // |dr/dt| ≤ 20 mm/s on these two segments
+    let mut n = 0;
+    for &(t, got) in states.iter().filter(|s| s.0 >= 0.0) {
+        let want = q[(t / h).round() as usize];
+        assert_close(&format!("topic q at t = {t:.3} s"), got, want, peak_speed * 0.005);
+        n += 1;
+    }
+    assert!(n > 100, "{n} joint_states after the start");
+    let (t_last, q_last) = *states.last().unwrap();
+    assert!(t_last > pts[1].0 + 0.3);
+    // 0.3 s after the end the lag has decayed by e^(−6)
+    assert_close("topic final position", q_last, pts[1].1, 1e-5);
+}
+
+/// Lockstep: `/clock` is published and advances by the physics step, every
+/// stamp is simulation time, and the simulation runs as fast as it can.
+/// The double moves its fingers at exactly V_MAX while saturated, so two
+/// /joint_states stamped t1, t2 must be V_MAX·(t2 − t1) apart: only
+/// simulation-time stamps satisfy that to 1e-9 m.
+#[test]
+fn cyclone_lockstep_clock_and_sim_time_stamps() {
+    if !common_netns::have_cyclonedds()
+        || !common_netns::enter("cyclone_lockstep_clock_and_sim_time_stamps")
+    {
+        return;
+    }
+    let mut cfg = toy_config();
+    cfg.clock.mode = rheograsp::node::ClockMode::Lockstep;
+    cfg.clock.publish_rate = cfg.clock.physics_rate;
+    let h_ns = (1e9 / cfg.clock.physics_rate).round() as i64;
+    let node = RunningNode::start(cfg.clone(), ToyGripper::new());
+    let res = run_peer(&["lockstep", "4"]);
+    assert!(node.alive());
+    node.stop();
+
+    let clock: Vec<i64> = res["clock_ns"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_i64().unwrap())
+        .collect();
+    assert!(clock.len() > 100, "{} /clock messages", clock.len());
+    assert!(clock[0] >= 0 && clock[0] < 3_600_000_000_000, "sim time");
+    let mut unit = 0;
+    for w in clock.windows(2) {
+        let d = w[1] - w[0];
+        assert!(d > 0 && d % h_ns == 0, "/clock advanced by {d} ns");
+        unit += usize::from(d == h_ns);
+    }
+    assert!(unit > 0, "no two consecutive steps on /clock");
+    let wall = f(&res["wall_s"]);
+    let sim = (clock[clock.len() - 1] - clock[0]) as f64 * 1e-9;
+    eprintln!(
+        "lockstep: {} /clock messages ({unit} one step apart), {sim:.2} s simulated in {wall:.2} s wall",
+        clock.len()
+    );
+    assert!(sim > wall, "lockstep ran slower than real time: {sim} s in {wall} s");
+
+    let js = res["joint_states"].as_array().unwrap();
+    let mut saturated = Vec::new();
+    for m in js {
+        let t = m["stamp_ns"].as_i64().unwrap();
+        assert_eq!(t % h_ns, 0, "joint_states stamp {t} not a step time");
+        assert!(t < 3_600_000_000_000, "wall-clock stamp {t} in lockstep");
+        if (f(&m["velocity"][0]) + V_MAX).abs() < 1e-9 {
+            saturated.push((t as f64 * 1e-9, f(&m["position"][0])));
+        }
+    }
+    assert!(saturated.len() > 20, "{} saturated states", saturated.len());
+    let (t0, q0) = saturated[0];
+    for &(t, q) in &saturated {
+        assert_close(
+            &format!("q at sim time {t}"),
+            q,
+            q0 - V_MAX * (t - t0),
+            1e-9,
+        );
+    }
+}
+
+/// The "enhanced" service mapping (rmw_fastrtps_cpp's): requests and replies
+/// without the rmw_cyclonedds header, the request id out of band. A
+/// GripperCommand goal and the reset service work through it.
+#[test]
+fn cyclone_enhanced_service_mapping() {
+    if !common_netns::have_cyclonedds()
+        || !common_netns::enter("cyclone_enhanced_service_mapping")
+    {
+        return;
+    }
+    let mut cfg = toy_config();
+    cfg.ros.service_mapping = rheograsp::node::config::ServiceMappingChoice::Enhanced;
+    let node = RunningNode::start(cfg.clone(), ToyGripper::new());
+    let target = 0.03;
+    let res = run_peer(&["enhanced", &target.to_string()]);
+    assert!(node.alive());
+    node.stop();
+    assert_eq!(res["accepted"], true);
+    assert_eq!(res["status"], "SUCCEEDED");
+    assert_eq!(res["result"]["reached_goal"], true);
+    assert_close(
+        "position",
+        f(&res["result"]["position"]),
+        target,
+        cfg.gripper.goal_tolerance,
+    );
+    assert!(res["n_feedback"].as_u64().unwrap() >= 2);
+    assert_eq!(res["reset"]["success"], true);
+    assert_eq!(res["reset"]["position"], serde_json::json!([Q0, Q0]));
+}
+
+/// iceoryx2 commands the node refuses are counted in /diagnostics by
+/// reason, as DDS ones are, and in "rejected total"; the node keeps 1 kHz.
+#[test]
+fn cyclone_diagnostics_count_iceoryx2_rejections() {
+    if !common_netns::have_cyclonedds()
+        || !common_netns::enter("cyclone_diagnostics_count_iceoryx2_rejections")
+    {
+        return;
+    }
+    use rheograsp::shm::{CommandPublisher, CommandSample, StateSubscriber};
+    let mut cfg = toy_config();
+    cfg.shm.enabled = true;
+    cfg.shm.config.prefix = format!("rheograsp_diagtest_{}", std::process::id());
+    let shm = cfg.shm.config.clone();
+    let node = RunningNode::start(cfg.clone(), ToyGripper::new());
+    let mut peer = Command::new("python3")
+        .arg(peer_script())
+        .args(["diagnostics", "4"])
+        .stdout(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut lines = std::io::BufRead::lines(std::io::BufReader::new(peer.stdout.take().unwrap()));
+    assert_eq!(lines.next().unwrap().unwrap(), "DIAG READY");
+    let planner = CommandPublisher::open(&shm, "diagtest_cmd", Duration::from_secs(20)).unwrap();
+    let states = StateSubscriber::open(&shm, "diagtest_sub", 64, Duration::from_secs(20)).unwrap();
+    let good = |seq| CommandSample::position(seq, 0, &[0.03, 0.03]);
+    let with = |seq, f: &dyn Fn(&mut CommandSample)| {
+        let mut c = good(seq);
+        f(&mut c);
+        c
+    };
+    let bad = [
+        with(2, &|c| c.joint_target[0] = f64::NAN),
+        with(3, &|c| c.joint_target[1] = f64::INFINITY),
+        with(4, &|c| c.n_joints = 3),
+        with(5, &|c| c.n_joints = 40),
+        with(6, &|c| c.n_joints = 1),
+        with(7, &|c| c.mode = 7),
+        with(8, &|c| c.mode = 1),
+        with(9, &|c| c.max_effort[0] = -1.0),
+        good(1), // after 10: seq not increasing
+    ];
+    planner.send(&good(10)).unwrap();
+    std::thread::sleep(Duration::from_millis(50));
+    for c in &bad {
+        planner.send(c).unwrap();
+    }
+    planner.send(&good(11)).unwrap();
+    // the last good one applied
+    let t = std::time::Instant::now();
+    'wait: loop {
+        let _ = states.wait_event(Duration::from_millis(100));
+        while let Some(s) = states.try_recv().unwrap() {
+            if s.command_seq == 11 {
+                break 'wait;
+            }
+        }
+        assert!(t.elapsed() < Duration::from_secs(10), "seq 11 never applied");
+    }
+    let d: Value = serde_json::from_str(&lines.next().expect("diagnostics").unwrap()).unwrap();
+    assert!(peer.wait().unwrap().success());
+    drop((planner, states));
+    assert!(node.alive());
+    node.stop();
+    let count = |k: &str| -> u64 {
+        d[k].as_str()
+            .unwrap_or_else(|| panic!("diagnostics lack {k:?}: {d}"))
+            .parse()
+            .unwrap()
+    };
+    assert_eq!(count("iceoryx2 rejected non-finite target"), 2);
+    assert_eq!(count("iceoryx2 rejected joint count"), 3);
+    assert_eq!(count("iceoryx2 rejected mode"), 2);
+    assert_eq!(count("iceoryx2 rejected bad effort"), 1);
+    assert_eq!(count("iceoryx2 rejected seq not increasing"), 1);
+    assert_eq!(count("iceoryx2 receive errors"), 0);
+    assert_eq!(count("rejected non-finite value"), 0, "no DDS command sent");
+    assert_eq!(count("rejected total"), 9);
+    let rate: f64 = d["physics rate (Hz)"].as_str().unwrap().parse().unwrap();
+    assert_close(
+        "physics rate (Hz)",
+        rate,
+        cfg.clock.physics_rate,
+        0.05 * cfg.clock.physics_rate,
+    );
+}

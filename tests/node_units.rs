@@ -500,3 +500,27 @@ fn node_cli_rejects_bad_configs_by_name() {
     assert_eq!(code, Some(1), "{err}");
     assert!(err.contains("--run-for"), "{err}");
 }
+
+/// `config/node-3d.toml`: the shipped node config of the 3D speed goal (a
+/// 3D object of at least 5,000 tetrahedra at 500 Hz) loads, validates and
+/// builds a GraspSim with that many tetrahedra, whose step is 1/500 s.
+#[test]
+fn shipped_3d_node_config_builds_a_5000_tetrahedra_scene_at_500_hz() {
+    let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/node-3d.toml");
+    let cfg = NodeConfig::load(&file).unwrap();
+    assert_eq!(cfg.clock.physics_rate, 500.0);
+    assert_eq!(cfg.scene.object.dimension, 3);
+    let sim = rheograsp::node::GraspNodeSim::from_config(&cfg, &file).unwrap();
+    let scene = sim.grasp_sim().scene();
+    assert_eq!(scene.object.dimension(), 3);
+    // 10 x 10 x 9 cells of 6 tetrahedra, counted from the config
+    let cells: usize = cfg.scene.object.cells.clone().unwrap().iter().product();
+    assert_eq!(scene.object.n_elements(), 6 * cells);
+    assert!(scene.object.n_elements() >= 5000);
+    assert!((scene.dt - 1.0 / 500.0).abs() < 1e-15);
+    // the rest is the 2D default's
+    let d = NodeConfig::default();
+    assert_eq!(cfg.ros, d.ros);
+    assert_eq!(cfg.shm, d.shm);
+    assert_eq!(cfg.gripper, d.gripper);
+}

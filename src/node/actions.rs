@@ -32,10 +32,43 @@ pub type TrajectoryServer = AsyncActionServer<
     FollowJointTrajectoryFeedback,
 >;
 
+/// Name of the GripperCommand action (relative to the namespace).
+const GRIPPER_ACTION: &str = "rheograsp/gripper_cmd";
+/// Name of the FollowJointTrajectory action (relative to the namespace).
+const TRAJECTORY_ACTION: &str = "rheograsp/follow_joint_trajectory";
+
 /// How long a finished goal waits for its client's result request.
 const RESULT_WAIT: Duration = Duration::from_secs(30);
 /// How long a goal waits for a snapshot before giving up (physics gone).
 const SNAPSHOT_WAIT: Duration = Duration::from_secs(10);
+
+/// Create action server `name` (resolved in the namespace) of type
+/// `control_msgs/action/<action>` with the action QoS of [`qos::action_server`].
+fn create_action_server<G, R, F>(
+    node: &mut Node,
+    mapping: ServiceMapping,
+    s: &Shared,
+    name: &str,
+    action: &str,
+) -> Result<AsyncActionServer<G, R, F>, NodeError>
+where
+    G: ros2_client::Message + Clone + 'static,
+    R: ros2_client::Message + Clone + 'static,
+    F: ros2_client::Message + 'static,
+{
+    let server = node
+        .create_action_server(
+            mapping,
+            &s.name(name)?,
+            &ActionTypeName::new("control_msgs", action),
+            qos::action_server(),
+        )
+        .map_err(|e| NodeError::Dds {
+            what: format!("action server {name}"),
+            message: format!("{e:?}"),
+        })?;
+    Ok(AsyncActionServer::new(server))
+}
 
 /// Create `rheograsp/gripper_cmd`.
 pub fn create_gripper_server(
@@ -43,18 +76,7 @@ pub fn create_gripper_server(
     mapping: ServiceMapping,
     s: &Shared,
 ) -> Result<GripperServer, NodeError> {
-    let server = node
-        .create_action_server(
-            mapping,
-            &s.name("rheograsp/gripper_cmd")?,
-            &ActionTypeName::new("control_msgs", "GripperCommand"),
-            qos::action_server(),
-        )
-        .map_err(|e| NodeError::Dds {
-            what: "action server rheograsp/gripper_cmd".into(),
-            message: format!("{e:?}"),
-        })?;
-    Ok(AsyncActionServer::new(server))
+    create_action_server(node, mapping, s, GRIPPER_ACTION, "GripperCommand")
 }
 
 /// Create `rheograsp/follow_joint_trajectory`.
@@ -63,18 +85,13 @@ pub fn create_trajectory_server(
     mapping: ServiceMapping,
     s: &Shared,
 ) -> Result<TrajectoryServer, NodeError> {
-    let server = node
-        .create_action_server(
-            mapping,
-            &s.name("rheograsp/follow_joint_trajectory")?,
-            &ActionTypeName::new("control_msgs", "FollowJointTrajectory"),
-            qos::action_server(),
-        )
-        .map_err(|e| NodeError::Dds {
-            what: "action server rheograsp/follow_joint_trajectory".into(),
-            message: format!("{e:?}"),
-        })?;
-    Ok(AsyncActionServer::new(server))
+    create_action_server(
+        node,
+        mapping,
+        s,
+        TRAJECTORY_ACTION,
+        "FollowJointTrajectory",
+    )
 }
 
 /// Cancel flags of the executing goals.
@@ -125,6 +142,33 @@ macro_rules! cancel_task {
     }};
 }
 
+/// Position targets for `joints`, the target of joint `j` being
+/// `position(j)`.
+fn command(
+    joints: &[usize],
+    position: impl Fn(usize) -> f64,
+    max_effort: Option<f64>,
+) -> JointCommand {
+    JointCommand {
+        targets: joints
+            .iter()
+            .map(|&joint| JointTarget {
+                joint,
+                position: position(joint),
+                max_effort,
+            })
+            .collect(),
+    }
+}
+
+/// Hold `joints` where they are (`positions`: every joint's position), as
+/// a canceled goal does in the ros2_controllers.
+fn hold(s: &Shared, label: &str, joints: &[usize], positions: &[f64], max_effort: Option<f64>) {
+    let seq = s.next_seq();
+    let cmd = command(joints, |j| positions[j], max_effort);
+    let _ = s.offer(label, PhysicsInput::Command { seq, cmd });
+}
+
 /// Wait for the next snapshot (None: physics gone or silent too long).
 async fn next_snapshot(
     rx: &mut tokio::sync::watch::Receiver<Option<Published>>,
@@ -167,9 +211,9 @@ async fn finish<G, R, F>(
 pub async fn run_gripper_server(server: GripperServer, s: Arc<Shared>) {
     let server = Arc::new(server);
     let cancels = Arc::new(Cancels::default());
-    cancel_task!(server, cancels, "rheograsp/gripper_cmd");
+    cancel_task!(server, cancels, GRIPPER_ACTION);
     let generation = Arc::new(AtomicU64::new(0));
-    let label = "rheograsp/gripper_cmd";
+    let label = GRIPPER_ACTION;
     loop {
         let new_goal = match server.receive_new_goal().await {
             Ok(h) => h,
@@ -246,17 +290,8 @@ async fn execute_gripper(
         reached_goal: false,
     };
     let seq = s.next_seq();
-    let cmd = JointCommand {
-        targets: joints
-            .iter()
-            .map(|&joint| JointTarget {
-                joint,
-                position: target,
-                max_effort,
-            })
-            .collect(),
-    };
-    if s.offer("rheograsp/gripper_cmd", PhysicsInput::Command { seq, cmd })
+    let cmd = command(&joints, |_| target, max_effort);
+    if s.offer(GRIPPER_ACTION, PhysicsInput::Command { seq, cmd })
         .is_err()
     {
         let r = rx.borrow().as_ref().map(current).unwrap_or_default();
@@ -276,21 +311,7 @@ async fn execute_gripper(
             // preempted or canceled: hold where it is (not for preemption,
             // where the new goal already set its target)
             if cancel.load(Ordering::Relaxed) {
-                let seq = s.next_seq();
-                let hold = JointCommand {
-                    targets: joints
-                        .iter()
-                        .map(|&joint| JointTarget {
-                            joint,
-                            position: p.snapshot.joint_position[joint],
-                            max_effort,
-                        })
-                        .collect(),
-                };
-                let _ = s.offer(
-                    "rheograsp/gripper_cmd",
-                    PhysicsInput::Command { seq, cmd: hold },
-                );
+                hold(s, GRIPPER_ACTION, &joints, &p.snapshot.joint_position, max_effort);
             }
             return (GoalEndStatus::Canceled, r);
         }
@@ -335,7 +356,7 @@ async fn execute_gripper(
 pub async fn run_trajectory_server(server: TrajectoryServer, s: Arc<Shared>) {
     let server = Arc::new(server);
     let cancels = Arc::new(Cancels::default());
-    let label = "rheograsp/follow_joint_trajectory";
+    let label = TRAJECTORY_ACTION;
     cancel_task!(server, cancels, label);
     loop {
         let new_goal = match server.receive_new_goal().await {
@@ -418,7 +439,7 @@ async fn execute_trajectory(
     };
     let mut rx = s.latest.clone();
     if s.offer(
-        "rheograsp/follow_joint_trajectory",
+        TRAJECTORY_ACTION,
         PhysicsInput::Trajectory {
             seq,
             trajectory: traj,
@@ -451,21 +472,7 @@ async fn execute_trajectory(
         }
         let snap = &p.snapshot;
         if cancel.load(Ordering::Relaxed) {
-            let hold = JointCommand {
-                targets: joints
-                    .iter()
-                    .map(|&joint| JointTarget {
-                        joint,
-                        position: snap.joint_position[joint],
-                        max_effort: None,
-                    })
-                    .collect(),
-            };
-            let hs = s.next_seq();
-            let _ = s.offer(
-                "rheograsp/follow_joint_trajectory",
-                PhysicsInput::Command { seq: hs, cmd: hold },
-            );
+            hold(s, TRAJECTORY_ACTION, &joints, &snap.joint_position, None);
             return (
                 GoalEndStatus::Canceled,
                 fjt_result(FollowJointTrajectoryResult::SUCCESSFUL, "canceled"),

@@ -104,6 +104,32 @@ pub struct PhysicsStats {
     pub commands_rejected: AtomicU64,
     /// Resets done.
     pub resets: AtomicU64,
+    /// Commands rejected by the step hooks (out-of-band channels such as
+    /// iceoryx2), by `/diagnostics` key.
+    pub hook_rejections: HookRejections,
+}
+
+/// Rejection counters of the [`StepHook`]s, by `/diagnostics` key (e.g.
+/// "iceoryx2 rejected mode"). A hook declares its keys when it is built
+/// (so they show as 0) and sets the counts when they change; `/diagnostics`
+/// lists them and adds them to "rejected total".
+#[derive(Debug, Default)]
+pub struct HookRejections(std::sync::Mutex<Vec<(&'static str, u64)>>);
+
+impl HookRejections {
+    /// Set the count of `key` (added if new).
+    pub fn set(&self, key: &'static str, count: u64) {
+        let mut v = self.0.lock().unwrap_or_else(|e| e.into_inner());
+        match v.iter_mut().find(|(k, _)| *k == key) {
+            Some(e) => e.1 = count,
+            None => v.push((key, count)),
+        }
+    }
+
+    /// Every (key, count), in the order the keys were first set.
+    pub fn counts(&self) -> Vec<(&'static str, u64)> {
+        self.0.lock().unwrap_or_else(|e| e.into_inner()).clone()
+    }
 }
 
 /// Hooks called on the physics thread around every step (e.g. the
@@ -129,6 +155,9 @@ pub struct HookContext {
     pub actuated: Vec<bool>,
     /// Contact link names.
     pub contact_links: Vec<String>,
+    /// The physics counters (a hook reports its rejections in
+    /// [`PhysicsStats::hook_rejections`]).
+    pub stats: Arc<PhysicsStats>,
 }
 
 /// Builds a [`StepHook`] on the physics thread; an error stops the node
@@ -186,6 +215,7 @@ pub fn spawn_physics(
                     .map(|j| sim.is_actuated(j))
                     .collect(),
                 contact_links: sim.contact_links().to_vec(),
+                stats: stats2.clone(),
             };
             let mut hooks = Vec::with_capacity(factories.len());
             for f in factories {

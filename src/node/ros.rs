@@ -277,44 +277,31 @@ async fn serve(
     };
 
     // Publishers.
-    macro_rules! publisher {
-        ($ty:ty, $name:expr, $qos:expr) => {{
-            let q = $qos;
-            let topic = node
-                .create_topic(&shared.name($name)?, message_type_name::<$ty>(), &q)
-                .map_err(dds(format!("topic {}", $name)))?;
-            node.create_publisher::<$ty>(&topic, Some(q))
-                .map_err(dds(format!("publisher {}", $name)))?
-        }};
-    }
     let pubs = Publishers {
-        joint_states: publisher!(JointState, "joint_states", qos::ros_default()),
-        tf: publisher!(TFMessage, "/tf", qos::tf()),
+        joint_states: publisher::<JointState>(&mut node, &shared, "joint_states", qos::ros_default())?,
+        tf: publisher::<TFMessage>(&mut node, &shared, "/tf", qos::tf())?,
         clock: (cfg.clock.mode == ClockMode::Lockstep)
-            .then(|| Ok::<_, NodeError>(publisher!(Clock, "/clock", qos::clock())))
+            .then(|| publisher::<Clock>(&mut node, &shared, "/clock", qos::clock()))
             .transpose()?,
         contacts: statics
             .contact_links
             .iter()
             .map(|l| {
-                Ok(publisher!(
-                    WrenchStamped,
+                publisher::<WrenchStamped>(
+                    &mut node,
+                    &shared,
                     &format!("rheograsp/contact/{l}"),
-                    qos::ros_default()
-                ))
+                    qos::ros_default(),
+                )
             })
             .collect::<Result<_, NodeError>>()?,
-        support: publisher!(
-            WrenchStamped,
-            "rheograsp/support_wrench",
-            qos::ros_default()
-        ),
-        mesh: publisher!(Marker, "rheograsp/mesh", qos::ros_default()),
-        nodes: publisher!(PointCloud2, "rheograsp/nodes", qos::sensor_data()),
+        support: publisher::<WrenchStamped>(&mut node, &shared, "rheograsp/support_wrench", qos::ros_default())?,
+        mesh: publisher::<Marker>(&mut node, &shared, "rheograsp/mesh", qos::ros_default())?,
+        nodes: publisher::<PointCloud2>(&mut node, &shared, "rheograsp/nodes", qos::sensor_data())?,
     };
-    let tf_static = publisher!(TFMessage, "/tf_static", qos::latched());
-    let robot_description = publisher!(RosString, "robot_description", qos::latched());
-    let diagnostics = publisher!(DiagnosticArray, "/diagnostics", qos::ros_default());
+    let tf_static = publisher::<TFMessage>(&mut node, &shared, "/tf_static", qos::latched())?;
+    let robot_description = publisher::<RosString>(&mut node, &shared, "robot_description", qos::latched())?;
+    let diagnostics = publisher::<DiagnosticArray>(&mut node, &shared, "/diagnostics", qos::ros_default())?;
 
     // Latched topics, once.
     let stamp0 = match cfg.clock.mode {
@@ -335,30 +322,8 @@ async fn serve(
         .map_err(dds("publishing /tf_static"))?;
 
     // Subscriptions.
-    let sub_cmd = {
-        let q = qos::ros_default();
-        let t = node
-            .create_topic(
-                &shared.name("rheograsp/joint_command")?,
-                message_type_name::<JointState>(),
-                &q,
-            )
-            .map_err(dds("topic rheograsp/joint_command"))?;
-        node.create_subscription::<JointState>(&t, Some(q))
-            .map_err(dds("subscription rheograsp/joint_command"))?
-    };
-    let sub_traj = {
-        let q = qos::ros_default();
-        let t = node
-            .create_topic(
-                &shared.name("rheograsp/joint_trajectory")?,
-                message_type_name::<JointTrajectory>(),
-                &q,
-            )
-            .map_err(dds("topic rheograsp/joint_trajectory"))?;
-        node.create_subscription::<JointTrajectory>(&t, Some(q))
-            .map_err(dds("subscription rheograsp/joint_trajectory"))?
-    };
+    let sub_cmd = subscription::<JointState>(&mut node, &shared, JOINT_COMMAND)?;
+    let sub_traj = subscription::<JointTrajectory>(&mut node, &shared, JOINT_TRAJECTORY)?;
 
     // Reset service.
     let reset_server = node
@@ -376,58 +341,13 @@ async fn serve(
     let fjt = actions::create_trajectory_server(&mut node, mapping, &shared)?;
 
     // Tasks.
-    let s = shared.clone();
-    tokio::spawn(async move {
-        let topic = "rheograsp/joint_command";
-        let mut stream = std::pin::pin!(sub_cmd.async_stream());
-        while let Some(r) = stream.next().await {
-            match r {
-                Ok((msg, _info)) => handle_joint_command(&s, topic, &msg),
-                Err(e) => s.reject(
-                    topic,
-                    &Rejection {
-                        kind: RejectKind::Undecodable,
-                        message: format!("{e:?}"),
-                    },
-                ),
-            }
-        }
-    });
-    let s = shared.clone();
-    tokio::spawn(async move {
-        let topic = "rheograsp/joint_trajectory";
-        let mut stream = std::pin::pin!(sub_traj.async_stream());
-        while let Some(r) = stream.next().await {
-            match r {
-                Ok((msg, _info)) => match trajectory_from(&s, &msg) {
-                    Ok(traj) => {
-                        let start = stamp_of(&msg.header.stamp);
-                        let seq = s.next_seq();
-                        if s.offer(
-                            topic,
-                            PhysicsInput::Trajectory {
-                                seq,
-                                trajectory: traj,
-                                start_ns: start,
-                            },
-                        )
-                        .is_ok()
-                        {
-                            s.accepted.fetch_add(1, Ordering::Relaxed);
-                        }
-                    }
-                    Err(r) => s.reject(topic, &r),
-                },
-                Err(e) => s.reject(
-                    topic,
-                    &Rejection {
-                        kind: RejectKind::Undecodable,
-                        message: format!("{e:?}"),
-                    },
-                ),
-            }
-        }
-    });
+    spawn_subscription_task(sub_cmd, shared.clone(), JOINT_COMMAND, handle_joint_command);
+    spawn_subscription_task(
+        sub_traj,
+        shared.clone(),
+        JOINT_TRAJECTORY,
+        handle_joint_trajectory,
+    );
     let s = shared.clone();
     tokio::spawn(async move {
         let mut requests = std::pin::pin!(reset_server.receive_request_stream());
@@ -549,6 +469,81 @@ async fn shutdown_signal() {
 fn stamp_of(t: &Time) -> Option<i64> {
     let ns = t.to_nanos();
     (ns != 0).then_some(ns)
+}
+
+/// Topic of position commands (relative to the namespace).
+const JOINT_COMMAND: &str = "rheograsp/joint_command";
+/// Topic of joint trajectories (relative to the namespace).
+const JOINT_TRAJECTORY: &str = "rheograsp/joint_trajectory";
+
+/// A publisher of `name` (resolved in the namespace) with QoS `q`.
+fn publisher<M: RosMessage + ros2_client::Message>(
+    node: &mut ros2_client::Node,
+    s: &Shared,
+    name: &str,
+    q: ros2_client::QosProfile,
+) -> Result<ros2_client::dds::Publisher<M>, NodeError> {
+    let topic = node
+        .create_topic(&s.name(name)?, message_type_name::<M>(), &q)
+        .map_err(dds(format!("topic {name}")))?;
+    node.create_publisher::<M>(&topic, Some(q))
+        .map_err(dds(format!("publisher {name}")))
+}
+
+/// A subscription to `name` with the ROS 2 default QoS.
+fn subscription<M: RosMessage + ros2_client::Message + 'static>(
+    node: &mut ros2_client::Node,
+    s: &Shared,
+    name: &str,
+) -> Result<ros2_client::Subscription<M>, NodeError> {
+    let q = qos::ros_default();
+    let t = node
+        .create_topic(&s.name(name)?, message_type_name::<M>(), &q)
+        .map_err(dds(format!("topic {name}")))?;
+    node.create_subscription::<M>(&t, Some(q))
+        .map_err(dds(format!("subscription {name}")))
+}
+
+/// Hand every message of `sub` to `handle`; undecodable ones are counted.
+fn spawn_subscription_task<M: RosMessage + ros2_client::Message + Send + Sync + 'static>(
+    sub: ros2_client::Subscription<M>,
+    s: Arc<Shared>,
+    topic: &'static str,
+    handle: fn(&Shared, &str, &M),
+) {
+    tokio::spawn(async move {
+        let mut stream = std::pin::pin!(sub.async_stream());
+        while let Some(r) = stream.next().await {
+            match r {
+                Ok((msg, _info)) => handle(&s, topic, &msg),
+                Err(e) => s.reject(
+                    topic,
+                    &Rejection {
+                        kind: RejectKind::Undecodable,
+                        message: format!("{e:?}"),
+                    },
+                ),
+            }
+        }
+    });
+}
+
+fn handle_joint_trajectory(s: &Shared, topic: &str, msg: &JointTrajectory) {
+    match trajectory_from(s, msg) {
+        Ok(trajectory) => {
+            let seq = s.next_seq();
+            let start_ns = stamp_of(&msg.header.stamp);
+            let input = PhysicsInput::Trajectory {
+                seq,
+                trajectory,
+                start_ns,
+            };
+            if s.offer(topic, input).is_ok() {
+                s.accepted.fetch_add(1, Ordering::Relaxed);
+            }
+        }
+        Err(r) => s.reject(topic, &r),
+    }
 }
 
 fn handle_joint_command(s: &Shared, topic: &str, msg: &JointState) {
@@ -717,6 +712,10 @@ fn diagnostics_message(s: &Shared, measured_rate: f64) -> DiagnosticArray {
             v
         };
         values.push(kv(kind.key(), v));
+    }
+    for (key, v) in st.hook_rejections.counts() {
+        rejected_total += v;
+        values.push(kv(key, v));
     }
     values.push(kv("rejected total", rejected_total));
     let slow =

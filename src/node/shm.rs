@@ -9,8 +9,9 @@
 
 use super::physics::{HookContext, HookFactory, StepHook};
 use super::sim::{JointCommand, JointTarget, Rejected, Snapshot};
+use super::physics::PhysicsStats;
 use crate::shm::{
-    CommandSample, CommandSubscriber, ShmConfig, StatePublisher, MAX_JOINTS, MAX_LINKS, MAX_NODES,
+    CommandSample, RejectCounts, CommandSubscriber, ShmConfig, StatePublisher, MAX_JOINTS, MAX_LINKS, MAX_NODES,
     STATE_FLAG_CONTACT,
 };
 use std::time::{Duration, Instant};
@@ -27,6 +28,21 @@ pub struct ShmHook {
     last_applied: u64,
     last_warn: Option<Instant>,
     publish_errors: u64,
+    stats: std::sync::Arc<PhysicsStats>,
+    reported: RejectCounts,
+}
+
+/// The `/diagnostics` keys of iceoryx2 command rejections, with their
+/// counts in `c`.
+pub fn rejection_keys(c: &RejectCounts) -> [(&'static str, u64); 6] {
+    [
+        ("iceoryx2 rejected joint count", c.joint_count),
+        ("iceoryx2 rejected mode", c.mode),
+        ("iceoryx2 rejected non-finite target", c.non_finite_target),
+        ("iceoryx2 rejected bad effort", c.bad_effort),
+        ("iceoryx2 rejected seq not increasing", c.seq_not_increasing),
+        ("iceoryx2 receive errors", c.receive_error),
+    ]
 }
 
 impl ShmHook {
@@ -57,6 +73,10 @@ impl ShmHook {
             config.state_event_service(),
             config.command_service()
         );
+        let reported = RejectCounts::default();
+        for (key, n) in rejection_keys(&reported) {
+            ctx.stats.hook_rejections.set(key, n);
+        }
         Ok(Self {
             state,
             commands,
@@ -64,6 +84,8 @@ impl ShmHook {
             last_applied: 0,
             last_warn: None,
             publish_errors: 0,
+            stats: ctx.stats.clone(),
+            reported,
         })
     }
 
@@ -112,6 +134,13 @@ impl StepHook for ShmHook {
                     ));
                 }
             }
+        }
+        let counts = self.commands.rejections();
+        if counts != self.reported {
+            for (key, n) in rejection_keys(&counts) {
+                self.stats.hook_rejections.set(key, n);
+            }
+            self.reported = counts;
         }
     }
 

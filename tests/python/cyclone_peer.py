@@ -9,6 +9,10 @@ Modes:
   gripper  GripperCommand goals (free close, close on the object) + reset
   flood    10,000 JointState commands per second (killed by the test)
   probe    one command, wait for /joint_states to follow it
+  trajectory  FollowJointTrajectory goals, then the joint_trajectory topic
+  lockstep    record /clock and /joint_states of a lockstep node
+  enhanced    GripperCommand goal and reset with the "enhanced" service mapping
+  diagnostics the last /diagnostics after SECONDS
 """
 
 import json
@@ -124,7 +128,7 @@ def mode_gripper(args):
     p = r.Peer()
     g = r.GripperClient(p)
     js = p.reader("joint_states", r.JointState)
-    reset_w, reset_r = p.service("rheograsp/reset", r.Trigger_Request, r.Trigger_Response)
+    reset_w, reset_r, reset_req = p.trigger("rheograsp/reset")
     g.wait_ready()
     r.Peer.wait_matched([js, reset_w, reset_r])
     wait_first(js)
@@ -141,7 +145,7 @@ def mode_gripper(args):
     # a goal with NaN is rejected
     accepted, _, _, _ = g.run(float("nan"), 1.0)
     res["nan_goal_accepted"] = accepted
-    rep = p.call(reset_w, reset_r, r.Trigger_Request())
+    rep = p.call(reset_w, reset_r, reset_req())
     time.sleep(0.5)
     js.take(N=10000)
     after = wait_first(js)
@@ -256,6 +260,9 @@ def mode_latency(args):
     the fingers' direction, so the first state whose velocity has the new
     sign is the first one computed after the command was applied."""
     n = int(args[0])
+    # optional: comma-separated joints to command, and the two targets
+    joints = args[1].split(",") if len(args) > 1 else JOINTS
+    t_a, t_b = (float(args[2]), float(args[3])) if len(args) > 3 else (0.045, 0.035)
     p = r.Peer()
     cmd_w = p.writer("rheograsp/joint_command", r.JointState)
     js = p.reader("joint_states", r.JointState, r.qos_default(100))
@@ -264,7 +271,7 @@ def mode_latency(args):
     time.sleep(1.0)
     lat = []
     for i in range(n + 10):
-        target = 0.045 if i % 2 == 0 else 0.035
+        target = t_a if i % 2 == 0 else t_b
         js.take(N=10000)
         last = None
         while last is None:
@@ -272,7 +279,7 @@ def mode_latency(args):
             last = got[-1] if got else None
         direction = 1.0 if target > last.position[0] else -1.0
         t0 = time.perf_counter()
-        cmd_w.write(joint_cmd(JOINTS, [target, target]))
+        cmd_w.write(joint_cmd(joints, [target] * len(joints)))
         done = False
         while not done and time.perf_counter() - t0 < 1.0:
             for m in js.take(N=100):
@@ -288,6 +295,131 @@ def mode_latency(args):
     out({"n": len(lat), "median_ms": 1e3 * q(0.5), "p99_ms": 1e3 * q(0.99), "max_ms": 1e3 * lat[-1]})
 
 
+def js_record(reader, into):
+    for m in reader.take(N=100000):
+        into.append({"stamp_ns": r.stamp_ns(m.header.stamp), "position": list(m.position),
+                     "velocity": list(m.velocity)})
+
+
+def trajectory_result(status, result, feedback):
+    return {"status": status,
+            "error_code": None if result is None else result.error_code,
+            "error_string": None if result is None else result.error_string,
+            "feedback": [{"stamp_ns": r.stamp_ns(f.header.stamp), "joint_names": list(f.joint_names),
+                          "desired": list(f.desired.positions), "actual": list(f.actual.positions),
+                          "error": list(f.error.positions)} for f in feedback]}
+
+
+def mode_trajectory(args):
+    """FollowJointTrajectory: one point (Q_FINAL at T s) starting at a given
+    wall-clock stamp (now + 0.5 s) with a goal tolerance, recording every
+    /joint_states; the same goal with a tolerance it cannot meet in the goal
+    time tolerance; a goal with non-increasing times. Then a two-point
+    trajectory with velocities on the joint_trajectory topic."""
+    q_final, duration, tol = float(args[0]), float(args[1]), float(args[2])
+    p = r.Peer()
+    fjt = r.TrajectoryClient(p)
+    js = p.reader("joint_states", r.JointState, r.qos_default(100000))
+    topic_w = p.writer("rheograsp/joint_trajectory", r.JointTrajectory)
+    fjt.wait_ready()
+    r.Peer.wait_matched([js, topic_w])
+    wait_first(js)
+    time.sleep(0.5)
+    res = {}
+    states = []
+
+    def goal(points, start_ns, tolerance, time_tolerance):
+        return r.FollowJointTrajectory_Goal(
+            trajectory=r.trajectory(JOINTS, points, start_ns),
+            goal_tolerance=[r.JointTolerance(name=j, position=tolerance) for j in JOINTS],
+            goal_time_tolerance=r.duration_of(time_tolerance))
+
+    js.take(N=100000)
+    start = time.time_ns() + 500_000_000
+    accepted, status, result, feedback = fjt.run(goal([(duration, [q_final, q_final])], start, tol, 0.5))
+    time.sleep(0.3)
+    js_record(js, states)
+    res["goal"] = {"accepted": accepted, "start_ns": start, **trajectory_result(status, result, feedback),
+                   "joint_states": states}
+
+    # back to the start, then a tolerance that cannot be met in 50 ms
+    q_start = states[0]["position"][0]
+    accepted, status, result, feedback = fjt.run(goal([(duration, [q_start, q_start])], 0, tol, 0.5))
+    res["back"] = {"accepted": accepted, "status": status}
+    accepted, status, result, feedback = fjt.run(goal([(duration, [q_final, q_final])], 0, 1e-9, 0.05))
+    res["tight"] = {"accepted": accepted, **trajectory_result(status, result, [])}
+    accepted, _, _, _ = fjt.run(goal([(0.5, [q_final, q_final]), (0.5, [q_start, q_start])], 0, tol, 0.5))
+    res["bad_times_accepted"] = accepted
+
+    # the topic: Hermite through two points with velocities
+    time.sleep(0.5)
+    js.take(N=100000)
+    start = time.time_ns() + 300_000_000
+    pts = [(0.4, [0.035, 0.035], [0.01, 0.01]), (0.8, [0.038, 0.038], [0.0, 0.0])]
+    topic_w.write(r.trajectory(JOINTS, pts, start))
+    time.sleep(0.3 + 0.8 + 0.5)
+    states = []
+    js_record(js, states)
+    res["topic"] = {"start_ns": start, "points": pts, "joint_states": states}
+    out(res)
+
+
+def mode_lockstep(args):
+    """Record /clock and /joint_states of a lockstep node for SECONDS, with a
+    command closing both fingers fully sent after 1 s."""
+    seconds = float(args[0])
+    p = r.Peer()
+    clock = p.reader("/clock", r.Clock, r.qos_default(100000))
+    js = p.reader("joint_states", r.JointState, r.qos_default(100000))
+    cmd_w = p.writer("rheograsp/joint_command", r.JointState)
+    r.Peer.wait_matched([clock, js, cmd_w])
+    clocks, states = [], []
+    t0 = time.monotonic()
+    sent = False
+    while time.monotonic() - t0 < seconds:
+        if not sent and time.monotonic() - t0 > 1.0:
+            cmd_w.write(joint_cmd(JOINTS, [0.0, 0.0]))
+            sent = True
+        clocks.extend(r.stamp_ns(m.clock) for m in clock.take(N=100000))
+        js_record(js, states)
+        time.sleep(0.002)
+    out({"wall_s": time.monotonic() - t0, "clock_ns": clocks, "joint_states": states})
+
+
+def mode_enhanced(args):
+    """The enhanced (rmw_fastrtps) service mapping: headerless requests and
+    replies for the GripperCommand action and the reset service."""
+    target = float(args[0])
+    p = r.Peer(mapping="enhanced")
+    g = r.GripperClient(p)
+    js = p.reader("joint_states", r.JointState)
+    reset_w, reset_r, reset_req = p.trigger("rheograsp/reset")
+    g.wait_ready()
+    r.Peer.wait_matched([js, reset_w, reset_r])
+    wait_first(js)
+    accepted, status, result, feedback = g.run(target, 0.0)
+    res = {"accepted": accepted, "status": status,
+           "result": None if result is None else {"position": result.position, "reached_goal": result.reached_goal},
+           "n_feedback": len(feedback)}
+    rep = p.call(reset_w, reset_r, reset_req())
+    time.sleep(0.5)
+    js.take(N=10000)
+    res["reset"] = {"success": rep.success, "message": rep.message, "position": list(wait_first(js).position)}
+    out(res)
+
+
+def mode_diagnostics(args):
+    seconds = float(args[0])
+    p = r.Peer()
+    diag = p.reader("/diagnostics", r.DiagnosticArray)
+    r.Peer.wait_matched([diag])
+    print("DIAG READY", flush=True)
+    time.sleep(seconds)
+    diag.take(N=100)
+    out(diag_dict(wait_first(diag)))
+
+
 if __name__ == "__main__":
-    {"topics": mode_topics, "gripper": mode_gripper, "flood": mode_flood, "probe": mode_probe, "real": mode_real, "record": mode_record,
-     "latency": mode_latency}[sys.argv[1]](sys.argv[2:])
+    {"topics": mode_topics, "gripper": mode_gripper, "flood": mode_flood, "probe": mode_probe, "real": mode_real,
+     "record": mode_record, "latency": mode_latency, "trajectory": mode_trajectory, "lockstep": mode_lockstep,
+     "enhanced": mode_enhanced, "diagnostics": mode_diagnostics}[sys.argv[1]](sys.argv[2:])
