@@ -179,7 +179,13 @@ fn main() {
 /// Mean and p99 of the step compute time (ms) of the scene of `file`
 /// stepped alone (no node), `n` steps after `warm` steps with the fingers
 /// commanded to `target`.
-fn step_cost(file: &std::path::Path, target: f64, max_effort: f64, warm: usize, n: usize) -> (f64, f64) {
+fn step_cost(
+    file: &std::path::Path,
+    target: f64,
+    max_effort: f64,
+    warm: usize,
+    n: usize,
+) -> (f64, f64) {
     use rheograsp::node::{JointCommand, JointTarget};
     let cfg = NodeConfig::load(file).expect("config");
     let mut sim = build_simulation(&cfg, file).expect("scene");
@@ -222,7 +228,8 @@ fn bench_rate(config: &str, target: f64, max_effort: f64, seconds: f64) {
         s.node_positions.len()
     };
     let (stop, node) = start(cfg, sim);
-    let sub = StateSubscriber::open(&shm, "rate_sub", 4096, Duration::from_secs(30)).expect("state");
+    let sub =
+        StateSubscriber::open(&shm, "rate_sub", 4096, Duration::from_secs(30)).expect("state");
     let planner = CommandPublisher::open(&shm, "rate_cmd", Duration::from_secs(30)).expect("cmd");
     let mut c = CommandSample::position(1, 0, &[target, target]);
     c.max_effort[0] = max_effort;

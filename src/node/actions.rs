@@ -85,13 +85,7 @@ pub fn create_trajectory_server(
     mapping: ServiceMapping,
     s: &Shared,
 ) -> Result<TrajectoryServer, NodeError> {
-    create_action_server(
-        node,
-        mapping,
-        s,
-        TRAJECTORY_ACTION,
-        "FollowJointTrajectory",
-    )
+    create_action_server(node, mapping, s, TRAJECTORY_ACTION, "FollowJointTrajectory")
 }
 
 /// Cancel flags of the executing goals.
@@ -311,7 +305,13 @@ async fn execute_gripper(
             // preempted or canceled: hold where it is (not for preemption,
             // where the new goal already set its target)
             if cancel.load(Ordering::Relaxed) {
-                hold(s, GRIPPER_ACTION, &joints, &p.snapshot.joint_position, max_effort);
+                hold(
+                    s,
+                    GRIPPER_ACTION,
+                    &joints,
+                    &p.snapshot.joint_position,
+                    max_effort,
+                );
             }
             return (GoalEndStatus::Canceled, r);
         }

@@ -278,7 +278,12 @@ async fn serve(
 
     // Publishers.
     let pubs = Publishers {
-        joint_states: publisher::<JointState>(&mut node, &shared, "joint_states", qos::ros_default())?,
+        joint_states: publisher::<JointState>(
+            &mut node,
+            &shared,
+            "joint_states",
+            qos::ros_default(),
+        )?,
         tf: publisher::<TFMessage>(&mut node, &shared, "/tf", qos::tf())?,
         clock: (cfg.clock.mode == ClockMode::Lockstep)
             .then(|| publisher::<Clock>(&mut node, &shared, "/clock", qos::clock()))
@@ -295,13 +300,20 @@ async fn serve(
                 )
             })
             .collect::<Result<_, NodeError>>()?,
-        support: publisher::<WrenchStamped>(&mut node, &shared, "rheograsp/support_wrench", qos::ros_default())?,
+        support: publisher::<WrenchStamped>(
+            &mut node,
+            &shared,
+            "rheograsp/support_wrench",
+            qos::ros_default(),
+        )?,
         mesh: publisher::<Marker>(&mut node, &shared, "rheograsp/mesh", qos::ros_default())?,
         nodes: publisher::<PointCloud2>(&mut node, &shared, "rheograsp/nodes", qos::sensor_data())?,
     };
     let tf_static = publisher::<TFMessage>(&mut node, &shared, "/tf_static", qos::latched())?;
-    let robot_description = publisher::<RosString>(&mut node, &shared, "robot_description", qos::latched())?;
-    let diagnostics = publisher::<DiagnosticArray>(&mut node, &shared, "/diagnostics", qos::ros_default())?;
+    let robot_description =
+        publisher::<RosString>(&mut node, &shared, "robot_description", qos::latched())?;
+    let diagnostics =
+        publisher::<DiagnosticArray>(&mut node, &shared, "/diagnostics", qos::ros_default())?;
 
     // Latched topics, once.
     let stamp0 = match cfg.clock.mode {

@@ -7,12 +7,12 @@
 //! `kill -9`ed rheograsp or planner) are cleaned up when it starts
 //! (`shm.cleanup_dead_nodes`).
 
+use super::physics::PhysicsStats;
 use super::physics::{HookContext, HookFactory, StepHook};
 use super::sim::{JointCommand, JointTarget, Rejected, Snapshot};
-use super::physics::PhysicsStats;
 use crate::shm::{
-    CommandSample, RejectCounts, CommandSubscriber, ShmConfig, StatePublisher, MAX_JOINTS, MAX_LINKS, MAX_NODES,
-    STATE_FLAG_CONTACT,
+    CommandSample, CommandSubscriber, RejectCounts, ShmConfig, StatePublisher, MAX_JOINTS,
+    MAX_LINKS, MAX_NODES, STATE_FLAG_CONTACT,
 };
 use std::time::{Duration, Instant};
 
