@@ -852,9 +852,9 @@ fn cyclone_follow_joint_trajectory_and_trajectory_topic() {
     let states = stamped_positions(&tp["joint_states"], start);
     let q_act = states
         .iter()
-        .filter(|s| s.0 < 0.0)
+        .rev()
+        .find(|s| s.0 < 0.0)
         .map(|s| s.1)
-        .last()
         .expect("states before the start");
     let hermite = |qa: f64, va: f64, qb: f64, vb: f64, dt: f64, s: f64| {
         let (s2, s3) = (s * s, s * s * s);
