@@ -228,8 +228,7 @@ fn bench_rate(config: &str, target: f64, max_effort: f64, seconds: f64) {
         s.node_positions.len()
     };
     let (stop, node) = start(cfg, sim);
-    let sub =
-        StateSubscriber::open(&shm, "rate_sub", 4096, Duration::from_secs(30)).expect("state");
+    let sub = StateSubscriber::open(&shm, "rate_sub", 64, Duration::from_secs(30)).expect("state");
     let planner = CommandPublisher::open(&shm, "rate_cmd", Duration::from_secs(30)).expect("cmd");
     let mut c = CommandSample::position(1, 0, &[target, target]);
     c.max_effort[0] = max_effort;
