@@ -722,3 +722,146 @@ fn dynamic_closing_on_the_object_stalls_at_the_effort_limit_without_chatter() {
         assert!((w[1].grip_force - w[0].grip_force).abs() < 2e-3);
     }
 }
+
+/// The contact stiffness estimate the hand gets (`K_L = k n̂ n̂ᵀ`, the
+/// secant of the normal force over the finger's last normal travel) against
+/// a finite difference of the world's contact force with respect to the
+/// finger position: two identical simulations, closing on the object, take
+/// one last step to set-points `δ` apart (kinematic mode: the finger is
+/// where it is commanded); `k_fd = ΔF·n̂ / Δp·(−n̂)` at the same time and
+/// history. The secant also contains the relaxation over the step, so it
+/// may only be a little softer than `k_fd`.
+#[test]
+fn contact_stiffness_estimate_matches_a_finite_difference_of_the_contact_force() {
+    let trial = trial_with("default.toml", &[]);
+    let scene = &trial.scene;
+    let h = scene.dt;
+    let mut a = GraspSim::new(scene).unwrap();
+    let mut b = GraspSim::new(scene).unwrap();
+    let j = a
+        .joint_names()
+        .iter()
+        .position(|n| n == "left_finger_joint")
+        .unwrap();
+    let model_link = a.hand_model().link_index("left_finger").unwrap();
+    let contact_link = a
+        .contact_links()
+        .iter()
+        .position(|l| l == "left_finger")
+        .unwrap();
+    for s in [&mut a, &mut b] {
+        s.set_target(j, 0.017, None).unwrap();
+    }
+    // close until the estimate has been updated over 10 contact steps
+    let mut contact_steps = 0;
+    while contact_steps < 10 {
+        a.step(h).unwrap();
+        b.step(h).unwrap();
+        if a.contact_stiffness()[model_link].is_some() {
+            contact_steps += 1;
+        }
+        assert!(a.time() < 0.4, "no contact while closing");
+    }
+    let q = a.joint_positions()[j];
+    let q_prev_step = {
+        // the last travel, to command a smaller one the servo lands on
+        let v = a.joint_velocities()[j];
+        v * h
+    };
+    assert!(q_prev_step < 0.0, "still closing ({q_prev_step})");
+    let travel = 0.5 * q_prev_step;
+    let delta = 0.02 * q_prev_step;
+    a.set_target(j, q + travel, None).unwrap();
+    b.set_target(j, q + travel + delta, None).unwrap();
+    a.step(h).unwrap();
+    b.step(h).unwrap();
+    assert!((a.joint_positions()[j] - (q + travel)).abs() < 1e-12);
+    assert!((b.joint_positions()[j] - (q + travel + delta)).abs() < 1e-12);
+    let fa = a.link_wrenches()[contact_link].0;
+    let fb = b.link_wrenches()[contact_link].0;
+    let n = fa / fa.norm(); // direction of the force on the link
+    let pa = a.link_poses()[model_link].1.translation.vector;
+    let pb = b.link_poses()[model_link].1.translation.vector;
+    let dp_in = (pb - pa).dot(&-n); // travel into the object
+    assert!(dp_in > 0.0);
+    let k_fd = (fb - fa).dot(&n) / dp_in;
+    let k_est = a.contact_stiffness()[model_link].expect("in contact");
+    // K = k n̂ n̂ᵀ: the quadratic form along n̂ is k
+    let k = (n.transpose() * k_est * n)[0];
+    // and it is rank one along n̂
+    let off = k_est * nalgebra::Vector3::new(n.y, -n.x, 0.0).normalize();
+    assert!(off.norm() < 1e-9 * k.abs().max(1.0), "{off:?}");
+    eprintln!(
+        "contact stiffness: estimate {k:.1} N/m, finite difference {k_fd:.1} N/m (|F| = {:.3} N)",
+        fa.norm()
+    );
+    assert!(k_fd > 0.0);
+    assert!(
+        (k - k_fd).abs() <= 0.2 * k_fd,
+        "estimate {k} vs finite difference {k_fd}"
+    );
+}
+
+/// A .vtu read back with `vtkio`'s reader: reference points and the
+/// `displacement` point data.
+fn read_vtu_points(path: &Path) -> (Vec<[f64; 3]>, Vec<[f64; 3]>, usize) {
+    use vtkio::model::{Attribute, DataSet, Piece};
+    let vtk = vtkio::Vtk::import(path).unwrap_or_else(|e| panic!("vtkio: {e}"));
+    let DataSet::UnstructuredGrid { pieces, .. } = vtk.data else {
+        panic!("not an UnstructuredGrid")
+    };
+    let Piece::Inline(piece) = pieces.into_iter().next().unwrap() else {
+        panic!("piece not inline")
+    };
+    let pts: Vec<f64> = piece.points.cast_into::<f64>().unwrap();
+    let mut disp = Vec::new();
+    for a in piece.data.point {
+        if let Attribute::DataArray(d) = a {
+            if d.name == "displacement" {
+                disp = d.data.cast_into::<f64>().unwrap();
+            }
+        }
+    }
+    let three = |v: &[f64]| v.chunks(3).map(|c| [c[0], c[1], c[2]]).collect::<Vec<_>>();
+    (three(&pts), three(&disp), piece.cells.types.len())
+}
+
+/// `rheograsp grasp` writes the object's VTK series (shapes.pvd +
+/// shapes/*.vtu) like trials and scenes: one file per snapshot at its time,
+/// whose reference points plus displacement, taken from the plane's (u, z)
+/// back to the world, are the snapshot's world positions; shapes.svg labels
+/// its axes with the plane's coordinates.
+#[test]
+fn grasp_writes_a_vtk_series_and_labels_the_plane_axes() {
+    use rheograsp::grasp::output::write_grasp_outputs;
+    let trial = trial_with("default.toml", &[("output.recovery", f(0.0))]);
+    let run = run_grasp(&trial, &mut (), |_| {}).unwrap();
+    let dir = tmp("vtk");
+    write_grasp_outputs(&dir, &trial, &run, None).unwrap();
+    let pvd = std::fs::read_to_string(dir.join("shapes.pvd")).unwrap();
+    let files: Vec<&str> = pvd
+        .split("file=\"")
+        .skip(1)
+        .map(|s| s.split('"').next().unwrap())
+        .collect();
+    assert_eq!(files.len(), run.snapshots.len());
+    let plane = trial.scene.object_plane().unwrap();
+    let mut snaps: Vec<_> = run.snapshots.iter().collect();
+    snaps.sort_by(|a, b| a.t.total_cmp(&b.t));
+    for (file, snap) in files.iter().zip(&snaps) {
+        assert!(pvd.contains(&format!("timestep=\"{}\"", snap.t)), "{pvd}");
+        let (pts, disp, cells) = read_vtu_points(&dir.join(file));
+        assert_eq!(pts.len(), snap.positions.len());
+        assert_eq!(cells, run.n_elements);
+        for ((p, u), want) in pts.iter().zip(&disp).zip(&snap.positions) {
+            assert_eq!(p[2], 0.0);
+            let x = plane.point_to_world(&nalgebra::Point2::new(p[0] + u[0], p[1] + u[1]));
+            for k in 0..3 {
+                assert!((x[k] - want[k]).abs() < 1e-12, "{file}: {x:?} vs {want:?}");
+            }
+        }
+    }
+    let svg = std::fs::read_to_string(dir.join("shapes.svg")).unwrap();
+    assert!(svg.contains("u (m)") && svg.contains("z (m)"), "axis labels");
+    assert!(!svg.contains("x (m)") && !svg.contains("y (m)"));
+}

@@ -1043,3 +1043,573 @@ fn recorder_writes_every_topic_with_the_frame_values() {
         .collect();
     check_with_rosbags(&dir, &expected_json(&read.messages, &qos));
 }
+
+// ---------------------------------------------------------------------------
+// `--bag` on trials and scenes: the bag read back by two readers (the mcap
+// crate here, the PyPI `rosbags` package in tests/python/bag_series.py) into
+// the same series, which must reproduce the run's own outputs.
+
+/// The bag's series as tests/python/bag_series.py prints them, read with
+/// the mcap crate and this crate's CDR decoder.
+fn bag_series_mcap(dir: &Path) -> Value {
+    let name = dir.file_name().unwrap().to_string_lossy();
+    let bytes = std::fs::read(dir.join(format!("{name}_0.mcap"))).unwrap();
+    let ns = |t: &Time| t.sec as i64 * 1_000_000_000 + t.nanosec as i64;
+    let mut clock = Vec::new();
+    let mut wrench: BTreeMap<String, Vec<Value>> = BTreeMap::new();
+    let mut tf: BTreeMap<String, Vec<Value>> = BTreeMap::new();
+    let mut tf_static = Vec::new();
+    let mut nodes = Vec::new();
+    let mut mesh = Vec::new();
+    let mut joint_states = 0;
+    for m in mcap::MessageStream::new(&bytes).unwrap() {
+        let m = m.unwrap();
+        let ty = m.channel.schema.as_ref().unwrap().name.clone();
+        match ty.as_str() {
+            "rosgraph_msgs/msg/Clock" => clock.push(ns(&decode_cdr::<Clock>(&m.data).unwrap().clock)),
+            "geometry_msgs/msg/WrenchStamped" => {
+                let w: WrenchStamped = decode_cdr(&m.data).unwrap();
+                let (f, t) = (w.wrench.force, w.wrench.torque);
+                wrench.entry(m.channel.topic.clone()).or_default().push(json!([
+                    ns(&w.header.stamp),
+                    w.header.frame_id,
+                    f.x,
+                    f.y,
+                    f.z,
+                    t.x,
+                    t.y,
+                    t.z
+                ]));
+            }
+            "tf2_msgs/msg/TFMessage" => {
+                for ts in decode_cdr::<TFMessage>(&m.data).unwrap().transforms {
+                    let (p, q) = (ts.transform.translation, ts.transform.rotation);
+                    if m.channel.topic == "/tf_static" {
+                        tf_static.push(json!([
+                            ts.header.frame_id,
+                            ts.child_frame_id,
+                            p.x,
+                            p.y,
+                            p.z,
+                            q.x,
+                            q.y,
+                            q.z,
+                            q.w
+                        ]));
+                    } else {
+                        tf.entry(ts.child_frame_id.clone()).or_default().push(json!([
+                            ns(&ts.header.stamp),
+                            ts.header.frame_id,
+                            p.x,
+                            p.y,
+                            p.z,
+                            q.x,
+                            q.y,
+                            q.z,
+                            q.w
+                        ]));
+                    }
+                }
+            }
+            "sensor_msgs/msg/PointCloud2" => {
+                let c: PointCloud2 = decode_cdr(&m.data).unwrap();
+                let field = |n: &str| c.fields.iter().find(|f| f.name == n).unwrap().clone();
+                let (fx, fy, fz, fc) = (field("x"), field("y"), field("z"), field("contact"));
+                assert!([&fx, &fy, &fz].iter().all(|f| f.datatype == PointField::FLOAT32));
+                assert_eq!(fc.datatype, PointField::UINT8);
+                let n = (c.width * c.height) as usize;
+                let f32_at = |i: usize, f: &PointField| {
+                    let o = i * c.point_step as usize + f.offset as usize;
+                    f32::from_le_bytes(c.data[o..o + 4].try_into().unwrap()) as f64
+                };
+                let xyz: Vec<Value> = (0..n)
+                    .map(|i| json!([f32_at(i, &fx), f32_at(i, &fy), f32_at(i, &fz)]))
+                    .collect();
+                let flags: Vec<u8> = (0..n)
+                    .map(|i| c.data[i * c.point_step as usize + fc.offset as usize])
+                    .collect();
+                nodes.push(json!([ns(&c.header.stamp), c.header.frame_id, xyz, flags]));
+            }
+            "visualization_msgs/msg/Marker" => {
+                let mk: Marker = decode_cdr(&m.data).unwrap();
+                let pts: Vec<Value> = mk.points.iter().map(|p| json!([p.x, p.y, p.z])).collect();
+                mesh.push(json!([ns(&mk.header.stamp), mk.header.frame_id, mk.type_, pts]));
+            }
+            "sensor_msgs/msg/JointState" => joint_states += 1,
+            other => panic!("unexpected type {other} on {}", m.channel.topic),
+        }
+    }
+    json!({"clock": clock, "wrench": wrench, "tf": tf, "tf_static": tf_static,
+           "nodes": nodes, "mesh": mesh, "joint_states": joint_states})
+}
+
+/// The same series read by the PyPI `rosbags` package (None outside CI
+/// when it is missing; under CI=true a missing package fails).
+fn bag_series_rosbags(dir: &Path) -> Option<Value> {
+    let in_ci = std::env::var("CI").map(|v| v == "true").unwrap_or(false);
+    let probe = Command::new("python3")
+        .args(["-c", "import rosbags.highlevel"])
+        .output();
+    if !matches!(&probe, Ok(o) if o.status.success()) {
+        assert!(!in_ci, "CI=true but the PyPI package `rosbags` is missing");
+        eprintln!("skipping the rosbags reader (pip install rosbags)");
+        return None;
+    }
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/python/bag_series.py");
+    let out = Command::new("python3")
+        .arg(script)
+        .arg(dir)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "bag_series.py: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    Some(serde_json::from_slice(&out.stdout).unwrap())
+}
+
+fn rheograsp_bin(args: &[&str]) {
+    let out = Command::new(env!("CARGO_BIN_EXE_rheograsp"))
+        .args(args)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "rheograsp {args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+/// A CSV file as its header and rows of numbers.
+fn read_csv(path: &Path) -> (Vec<String>, Vec<Vec<f64>>) {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text.lines();
+    let head: Vec<String> = lines
+        .next()
+        .unwrap()
+        .split(',')
+        .map(str::to_string)
+        .collect();
+    let rows = lines
+        .map(|l| l.split(',').map(|x| x.parse::<f64>().unwrap()).collect())
+        .collect();
+    (head, rows)
+}
+
+fn col(head: &[String], name: &str) -> usize {
+    head.iter()
+        .position(|h| h == name)
+        .unwrap_or_else(|| panic!("no column {name} in {head:?}"))
+}
+
+/// A per-step series (t in s from the stamps, values) of a bag topic.
+type Series = Vec<(f64, Vec<f64>)>;
+
+fn wrench_series(bag: &Value, topic: &str, frame: Option<&str>) -> Series {
+    bag["wrench"][topic]
+        .as_array()
+        .unwrap_or_else(|| panic!("no {topic}"))
+        .iter()
+        .map(|r| {
+            if let Some(f) = frame {
+                assert_eq!(r[1], f, "{topic} frame");
+            }
+            (
+                r[0].as_i64().unwrap() as f64 * 1e-9,
+                (2..8).map(|k| r[k].as_f64().unwrap()).collect(),
+            )
+        })
+        .collect()
+}
+
+/// The series at `t`: linear between the frames around it (the way the
+/// scenarios sample their series between step ends).
+fn at(series: &Series, t: f64) -> Vec<f64> {
+    let k = series
+        .iter()
+        .position(|(tk, _)| *tk >= t - 1e-9)
+        .unwrap_or_else(|| panic!("no frame at or after t = {t}"));
+    if k == 0 || (series[k].0 - t).abs() <= 1e-9 {
+        return series[k].1.clone();
+    }
+    let (t0, a) = &series[k - 1];
+    let (t1, b) = &series[k];
+    let w = (t - t0) / (t1 - t0);
+    a.iter().zip(b).map(|(a, b)| a + w * (b - a)).collect()
+}
+
+fn close(a: f64, b: f64, scale: f64, what: &str) {
+    assert!(
+        (a - b).abs() <= 1e-6 * scale + 1e-12,
+        "{what}: bag {a} vs outputs {b} (scale {scale})"
+    );
+}
+
+/// Rotates v by the unit quaternion (x, y, z, w).
+fn rotate(q: [f64; 4], v: [f64; 3]) -> [f64; 3] {
+    let r = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+        q[3], q[0], q[1], q[2],
+    ));
+    (r * nalgebra::Vector3::from(v)).into()
+}
+
+/// Checks common to every scenario bag: /clock per step with increasing
+/// stamps, no joint states, the static object frame (2D: the object's y is
+/// the world's z), mesh and nodes in the object frame on the same stamps.
+fn check_frames(bag: &Value, dim: usize) {
+    let clock: Vec<i64> = bag["clock"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c.as_i64().unwrap())
+        .collect();
+    assert!(clock.len() > 2 && clock[0] == 0);
+    assert!(clock.windows(2).all(|w| w[1] > w[0]), "clock not increasing");
+    assert_eq!(bag["joint_states"], 0, "instruments are not joints");
+    let st = &bag["tf_static"].as_array().unwrap()[0];
+    assert_eq!((st[0].as_str(), st[1].as_str()), (Some("world"), Some("object")));
+    let q: [f64; 4] = std::array::from_fn(|k| st[5 + k].as_f64().unwrap());
+    let up = rotate(q, if dim == 2 { [0.0, 1.0, 0.0] } else { [0.0, 0.0, 1.0] });
+    assert!((up[2] - 1.0).abs() < 1e-12, "object vertical -> world {up:?}");
+    let nodes = bag["nodes"].as_array().unwrap();
+    let mesh = bag["mesh"].as_array().unwrap();
+    assert_eq!(nodes.len(), mesh.len());
+    assert!(nodes.len() >= 3 && nodes.len() < clock.len() + 1);
+    for (n, m) in nodes.iter().zip(mesh) {
+        assert_eq!(n[0], m[0]);
+        assert_eq!((n[1].as_str(), m[1].as_str()), (Some("object"), Some("object")));
+        assert_eq!(m[2], 11, "TRIANGLE_LIST");
+        let pts = m[3].as_array().unwrap();
+        assert!(!pts.is_empty() && pts.len() % 3 == 0);
+        // every marker vertex is one of the nodes (f32 vs f64)
+        let xyz = n[2].as_array().unwrap();
+        let p0: Vec<f64> = pts[0].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+        assert!(xyz.iter().any(|x| (0..3)
+            .all(|k| (x[k].as_f64().unwrap() - p0[k]).abs() < 1e-7)));
+    }
+    if dim == 2 {
+        for n in nodes {
+            assert!(n[2].as_array().unwrap().iter().all(|p| p[2] == 0.0));
+        }
+    }
+}
+
+/// The node positions of a bag frame at time t (s), if it recorded nodes.
+fn nodes_at(bag: &Value, t: f64) -> Option<(Vec<[f64; 3]>, Vec<u8>)> {
+    bag["nodes"].as_array().unwrap().iter().find_map(|n| {
+        let tn = n[0].as_i64().unwrap() as f64 * 1e-9;
+        ((tn - t).abs() < 1e-9).then(|| {
+            (
+                n[2].as_array()
+                    .unwrap()
+                    .iter()
+                    .map(|p| std::array::from_fn(|k| p[k].as_f64().unwrap()))
+                    .collect(),
+                n[3].as_array()
+                    .unwrap()
+                    .iter()
+                    .map(|c| c.as_u64().unwrap() as u8)
+                    .collect(),
+            )
+        })
+    })
+}
+
+fn same_shape(bag: &[[f64; 3]], out: &[Vec<f64>], what: &str) {
+    assert_eq!(bag.len(), out.len(), "{what}: node count");
+    for (i, (b, o)) in bag.iter().zip(out).enumerate() {
+        for k in 0..3 {
+            let want = o.get(k).copied().unwrap_or(0.0);
+            // float32 in the cloud: half an ulp of ~0.1 m is 4e-9 m
+            assert!((b[k] - want).abs() < 1e-8, "{what}: node {i}[{k}] {} vs {want}", b[k]);
+        }
+    }
+}
+
+fn shapes_json(out: &Path) -> Vec<(String, f64, Vec<Vec<f64>>)> {
+    let s: Value = serde_json::from_str(&std::fs::read_to_string(out.join("shapes.json")).unwrap())
+        .unwrap();
+    s.as_object()
+        .unwrap()
+        .iter()
+        .filter(|(_, v)| v.get("t").is_some())
+        .map(|(k, v)| {
+            (
+                k.clone(),
+                v["t"].as_f64().unwrap(),
+                v["positions"]
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .map(|p| p.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect())
+                    .collect(),
+            )
+        })
+        .collect()
+}
+
+/// A trial's bag against forces.csv (bottom and pusher force at every
+/// sample), shapes.json (every snapshot the bag has a cloud for; at least
+/// initial, held and final) and mesh.json (the pushed nodes are the
+/// contact-flagged ones before the release, none after).
+fn check_trial_bag(bag: &Value, out: &Path, dim: usize, t_release: f64) {
+    check_frames(bag, dim);
+    let vert = dim - 1;
+    let support = wrench_series(bag, "/rheograsp/support_wrench", Some("object"));
+    let pusher = wrench_series(bag, "/rheograsp/contact/pusher", Some("object"));
+    assert_eq!(support.len(), bag["clock"].as_array().unwrap().len());
+    let (head, rows) = read_csv(&out.join("forces.csv"));
+    let (cb, cp) = (col(&head, "bottom_force"), col(&head, "pusher_force"));
+    let scale = rows.iter().map(|r| r[cb].abs().max(r[cp].abs())).fold(0.0, f64::max);
+    assert!(scale > 0.0);
+    // the first frame after the release (the pusher's series restarts at 0)
+    let after = pusher.iter().find(|(t, _)| *t > t_release + 1e-9).unwrap().0;
+    for r in &rows {
+        let t = r[0];
+        close(-at(&support, t)[vert], r[cb], scale, &format!("bottom force at {t}"));
+        if !(t > t_release + 1e-9 && t < after + 1e-9) {
+            close(at(&pusher, t)[vert], r[cp], scale, &format!("pusher force at {t}"));
+        }
+    }
+    let mesh: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("mesh.json")).unwrap()).unwrap();
+    let pushed: Vec<usize> = mesh["top"].as_array().unwrap().iter().map(|x| x.as_u64().unwrap() as usize).collect();
+    let mut matched = Vec::new();
+    for (label, t, pos) in shapes_json(out) {
+        if let Some((xyz, flags)) = nodes_at(bag, t) {
+            same_shape(&xyz, &pos, &label);
+            for (i, f) in flags.iter().enumerate() {
+                let want = t <= t_release + 1e-9 && pushed.contains(&i);
+                assert_eq!(*f == 1, want, "{label}: contact flag of node {i}");
+            }
+            matched.push(label);
+        }
+    }
+    for l in ["initial", "held", "final"] {
+        assert!(matched.iter().any(|m| m == l), "no cloud for {l}: {matched:?}");
+    }
+}
+
+/// A scene's bag against forces.csv (bottom force; each instrument's force
+/// and moment on the object, from its wrench in its own frame turned back
+/// with the TF rotation), instruments.csv (TF translations and angles) and
+/// the contact counts (contact-flagged nodes of the cloud in that step).
+fn check_scene_bag(bag: &Value, out: &Path, dim: usize, instruments: &[&str]) {
+    check_frames(bag, dim);
+    let vert = dim - 1;
+    let (head, rows) = read_csv(&out.join("forces.csv"));
+    let (phead, prows) = read_csv(&out.join("instruments.csv"));
+    let support = bag["wrench"]
+        .get("/rheograsp/support_wrench")
+        .map(|_| wrench_series(bag, "/rheograsp/support_wrench", Some("object")));
+    let scale = rows
+        .iter()
+        .flat_map(|r| r[1..].iter().map(|x| x.abs()))
+        .fold(0.0, f64::max);
+    let mut total_contacts = vec![0usize; rows.len()];
+    for name in instruments {
+        let w = wrench_series(bag, &format!("/rheograsp/contact/{name}"), Some(name));
+        let tf: Series = bag["tf"][*name]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|r| {
+                assert_eq!(r[1], "object");
+                (
+                    r[0].as_i64().unwrap() as f64 * 1e-9,
+                    (2..9).map(|k| r[k].as_f64().unwrap()).collect(),
+                )
+            })
+            .collect();
+        assert_eq!(w.len(), tf.len());
+        // force and moment on the object, object frame: −R (bag wrench)
+        let on_object: Series = w
+            .iter()
+            .zip(&tf)
+            .map(|((t, v), (t2, p))| {
+                assert_eq!(t, t2);
+                let q = [p[3], p[4], p[5], p[6]];
+                let f = rotate(q, [-v[0], -v[1], -v[2]]);
+                let m = rotate(q, [-v[3], -v[4], -v[5]]);
+                (*t, [f, m].concat())
+            })
+            .collect();
+        // pose: translation, and the rotation vector (2D: its z = angle)
+        let pose: Series = tf
+            .iter()
+            .map(|(t, p)| {
+                let r = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+                    p[6], p[3], p[4], p[5],
+                ));
+                let rv = r.scaled_axis();
+                (*t, vec![p[0], p[1], p[2], rv.x, rv.y, rv.z])
+            })
+            .collect();
+        let cols: Vec<usize> = if dim == 2 {
+            ["fx", "fy", "torque"].iter().map(|c| col(&head, &format!("{name}_{c}"))).collect()
+        } else {
+            ["fx", "fy", "fz", "mx", "my", "mz"]
+                .iter()
+                .map(|c| col(&head, &format!("{name}_{c}")))
+                .collect()
+        };
+        let picks: Vec<usize> = if dim == 2 { vec![0, 1, 5] } else { (0..6).collect() };
+        let pcols: Vec<usize> = if dim == 2 {
+            ["x", "y", "angle"].iter().map(|c| col(&phead, &format!("{name}_{c}"))).collect()
+        } else {
+            ["x", "y", "z", "rx", "ry", "rz"]
+                .iter()
+                .map(|c| col(&phead, &format!("{name}_{c}")))
+                .collect()
+        };
+        let ppicks: Vec<usize> = if dim == 2 { vec![0, 1, 5] } else { (0..6).collect() };
+        let cc = col(&head, &format!("{name}_contacts"));
+        for (k, r) in rows.iter().enumerate() {
+            let t = r[0];
+            let v = at(&on_object, t);
+            for (c, p) in cols.iter().zip(&picks) {
+                close(v[*p], r[*c], scale, &format!("{name} {} at {t}", head[*c]));
+            }
+            total_contacts[k] += r[cc] as usize;
+            let pr = &prows[k];
+            assert_eq!(pr[0], t);
+            let v = at(&pose, t);
+            for (c, p) in pcols.iter().zip(&ppicks) {
+                close(v[*p], pr[*c], 1.0, &format!("{name} {} at {t}", phead[*c]));
+            }
+        }
+    }
+    let cb = col(&head, "bottom_force");
+    let mut flagged_rows = 0;
+    for (k, r) in rows.iter().enumerate() {
+        let t = r[0];
+        if let Some(s) = &support {
+            close(-at(s, t)[vert], r[cb], scale, &format!("bottom force at {t}"));
+        }
+        // the cloud of the step the sample fell in: its flags are the
+        // nodes touching an instrument, as counted in forces.csv
+        let step_t = bag["clock"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|c| c.as_i64().unwrap() as f64 * 1e-9)
+            .find(|tk| *tk >= t - 1e-9)
+            .unwrap();
+        if let Some((_, flags)) = nodes_at(bag, step_t) {
+            let n = flags.iter().filter(|f| **f == 1).count();
+            if instruments.len() == 1 {
+                assert_eq!(n, total_contacts[k], "contact flags at {t}");
+            } else {
+                assert!(n <= total_contacts[k], "contact flags at {t}");
+            }
+            flagged_rows += usize::from(n > 0);
+        }
+    }
+    assert!(flagged_rows > 0, "no cloud with contacts");
+    if out.join("shapes.json").exists() {
+        let mut matched = Vec::new();
+        for (label, t, pos) in shapes_json(out) {
+            if let Some((xyz, _)) = nodes_at(bag, t) {
+                same_shape(&xyz, &pos, &label);
+                matched.push(label);
+            }
+        }
+        assert!(matched.iter().any(|m| m == "final"), "no cloud for the final shape: {matched:?}");
+    }
+}
+
+fn check_both_readers(bag_dir: &Path, check: impl Fn(&Value)) {
+    let mcap_series = bag_series_mcap(bag_dir);
+    check(&mcap_series);
+    if let Some(py) = bag_series_rosbags(bag_dir) {
+        check(&py);
+        assert_eq!(
+            py["clock"], mcap_series["clock"],
+            "the two readers disagree on /clock"
+        );
+        eprintln!(
+            "rosbags read {} frames, {} clouds back",
+            py["clock"].as_array().unwrap().len(),
+            py["nodes"].as_array().unwrap().len()
+        );
+    }
+}
+
+const BAG_TRIAL: &str = r#"
+name = "bagged"
+[object]
+width = 0.05
+height = 0.05
+thickness = 0.011
+mass = 0.033
+mesh = [4, 4]
+[material]
+preset = "sweets-2-free"
+[protocol]
+push = "center"
+push_width = 0.02
+velocity = 0.001
+displacement = 0.003
+t_push = 3.0
+t_hold = 2.0
+t_recover = 1.0
+[output]
+sample_interval = 0.25
+extra_instants = [4.0]
+"#;
+
+#[test]
+fn trial_bags_2d_and_3d_match_forces_and_shapes() {
+    let tmp = tempfile::tempdir().unwrap();
+    let three = BAG_TRIAL
+        .replace(
+            "[object]\n",
+            "[object]\ndimension = 3\nshape = \"box\"\nstrain = \"corotational\"\n",
+        )
+        .replace("mesh = [4, 4]", "mesh = [2, 1, 2]");
+    for (dim, toml) in [(2, BAG_TRIAL.to_string()), (3, three)] {
+        let f = tmp.path().join(format!("trial{dim}.toml"));
+        std::fs::write(&f, toml).unwrap();
+        let out = tmp.path().join(format!("out{dim}"));
+        rheograsp_bin(&[
+            "trial",
+            f.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--bag",
+            "--quiet",
+        ]);
+        let bag = out.join("bag");
+        assert!(bag.join("metadata.yaml").exists());
+        // nothing of the staging folder is left
+        let hidden: Vec<_> = std::fs::read_dir(&out)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .filter(|n| n.starts_with('.'))
+            .collect();
+        assert!(hidden.is_empty(), "{hidden:?}");
+        check_both_readers(&bag, |s| check_trial_bag(s, &out, dim, 5.0));
+    }
+}
+
+#[test]
+fn scene_bags_2d_and_3d_match_forces_poses_and_contacts() {
+    let tmp = tempfile::tempdir().unwrap();
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    for (dim, file, names) in [
+        (2, "config/scenes/fig4-5-semicircle-switching.toml", vec!["pusher"]),
+        (3, "config/scenes3d/ball-press-slab.toml", vec!["ball"]),
+    ] {
+        let out = tmp.path().join(format!("scene{dim}"));
+        rheograsp_bin(&[
+            "scene",
+            root.join(file).to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--bag",
+        ]);
+        let bag = out.join("bag");
+        check_both_readers(&bag, |s| check_scene_bag(s, &out, dim, &names));
+    }
+}

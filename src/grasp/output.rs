@@ -1,6 +1,7 @@
 //! Outputs of a grasp trial: `summary.json` (with the `"grasp"` object),
 //! `forces.csv`, `joints.csv`, `forces.svg`, `shapes.json` (+ `shapes.svg`
-//! in 2D) and, with `--bag`, a ROS 2 bag folder `bag/`.
+//! in 2D), the VTK series `shapes.pvd` + `shapes/<snapshot>.vtu` (as the
+//! trials write it) and, with `--bag`, a ROS 2 bag folder `bag/`.
 //!
 //! Everything is computed before anything is written; each file is
 //! written atomically (temp file + rename), and the bag is recorded into a
@@ -8,11 +9,12 @@
 //! complete, so a failed run leaves no partial output.
 
 use super::error::GraspError;
+use super::scene::ObjectModel;
 use super::script::{GraspObserver, GraspRun, GraspTrial};
 use super::sim::GraspSim;
 use crate::hand::JointKind;
 use crate::output::atomic::write_file_atomic;
-use crate::output::plot::{write_line_plot, write_shapes_plot, Band, LinePlot, Series};
+use crate::output::plot::{write_line_plot, write_shapes_plot_in, Band, LinePlot, Series};
 use crate::ros::record::{
     BagRecorder, FramePose, JointSample, LinkWrench, RecorderOptions, SimFrame,
 };
@@ -222,9 +224,10 @@ pub fn write_grasp_outputs(
                 })
                 .collect();
             let p = dir.join("shapes.svg");
-            write_shapes_plot(
+            write_shapes_plot_in(
                 &p,
                 &format!("{}: object shapes (plane u, z)", trial.config.name),
+                ["u (m)", "z (m)"],
                 &tris,
                 &shp,
             )
@@ -232,6 +235,7 @@ pub fn write_grasp_outputs(
             written.push(p);
         }
     }
+    written.extend(write_vtk_series(dir, trial, run)?);
     if let Some(b) = bag {
         let target = dir.join("bag");
         if target.exists() {
@@ -240,6 +244,57 @@ pub fn write_grasp_outputs(
         std::fs::rename(b, &target).map_err(|e| werr(&target, e))?;
         written.push(target);
     }
+    Ok(written)
+}
+
+/// The VTK series of the object's snapshots: `shapes/<label>.vtu` (the
+/// reference mesh with the `displacement` point data, see
+/// [`crate::output::vtk`]) and `shapes.pvd` listing them by time. A 3D
+/// object is in world coordinates; a 2D object in its plane's (u, z)
+/// coordinates, as in shapes.svg.
+pub fn write_vtk_series(
+    dir: &Path,
+    trial: &GraspTrial,
+    run: &GraspRun,
+) -> Result<Vec<PathBuf>, GraspError> {
+    use crate::output::vtk::{write_pvd, write_vtu};
+    use nalgebra::{Vector2, Vector3};
+    let vtk_dir = dir.join("shapes");
+    std::fs::create_dir_all(&vtk_dir).map_err(|e| werr(&vtk_dir, e))?;
+    let mut written = Vec::new();
+    let mut series = Vec::new();
+    for (k, snap) in run.snapshots.iter().enumerate() {
+        let file = format!(
+            "{k:02}-{}.vtu",
+            snap.label
+                .chars()
+                .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
+                .collect::<String>()
+        );
+        let path = vtk_dir.join(&file);
+        match &trial.scene.object {
+            ObjectModel::Planar { model, plane } => {
+                let pos: Vec<Vector2<f64>> = snap
+                    .positions
+                    .iter()
+                    .map(|p| plane.to_plane(&Point3::from(*p)).coords)
+                    .collect();
+                write_vtu(&path, &model.mesh, Some(pos.as_slice()), &[], &[])
+            }
+            ObjectModel::Solid { model } => {
+                let pos: Vec<Vector3<f64>> =
+                    snap.positions.iter().map(|p| Vector3::from(*p)).collect();
+                write_vtu(&path, &model.mesh, Some(pos.as_slice()), &[], &[])
+            }
+        }
+        .map_err(|e| werr(&path, e))?;
+        series.push((snap.t, PathBuf::from("shapes").join(file)));
+        written.push(path);
+    }
+    series.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let pvd = dir.join("shapes.pvd");
+    write_pvd(&pvd, &series).map_err(|e| werr(&pvd, e))?;
+    written.push(pvd);
     Ok(written)
 }
 

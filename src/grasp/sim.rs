@@ -70,6 +70,34 @@ struct Contacts {
     table_contacts: usize,
 }
 
+impl Contacts {
+    /// Adds the world wrench (force on the object, moment about the world
+    /// origin) of world instrument `i`: to its link for a finger shape
+    /// (`i < shapes.len()`), to the table otherwise.
+    fn add(
+        &mut self,
+        shapes: &[FingerShape],
+        i: usize,
+        f: Vector3<f64>,
+        m: Vector3<f64>,
+        contacts: usize,
+    ) {
+        match shapes.get(i) {
+            Some(shape) => {
+                let l = shape.link;
+                self.link_force[l] += f;
+                self.link_moment[l] += m;
+                self.link_contacts[l] += contacts;
+            }
+            None => {
+                self.table_force += f;
+                self.table_moment += m;
+                self.table_contacts += contacts;
+            }
+        }
+    }
+}
+
 /// The coupled simulation (module docs).
 pub struct GraspSim {
     scene: GraspScene,
@@ -417,20 +445,10 @@ impl GraspSim {
                     poses.push((i, p));
                 }
                 let out = world.step(h, &StepInputs { poses, t_end: None })?;
-                let ni = self.shapes.len();
                 for (i, w) in out.wrenches.iter().enumerate() {
                     let p_i = world.pose(i, out.t).p_WI;
                     let (f, m) = world_wrench_2d(plane, &w.force, w.moment.z, &p_i);
-                    if i < ni {
-                        let l = self.shapes[i].link;
-                        c.link_force[l] += f;
-                        c.link_moment[l] += m;
-                        c.link_contacts[l] += w.contacts;
-                    } else {
-                        c.table_force += f;
-                        c.table_moment += m;
-                        c.table_contacts += w.contacts;
-                    }
+                    c.add(&self.shapes, i, f, m, w.contacts);
                 }
             }
             ObjectWorld::Solid { world, .. } => {
@@ -448,20 +466,10 @@ impl GraspSim {
                     ));
                 }
                 let out = world.step(h, &StepInputs { poses, t_end: None })?;
-                let ni = self.shapes.len();
                 for (i, w) in out.wrenches.iter().enumerate() {
                     let p_i = world.pose(i, out.t).p_WI;
                     let (f, m) = world_wrench_3d(&w.force, &w.moment, &p_i);
-                    if i < ni {
-                        let l = self.shapes[i].link;
-                        c.link_force[l] += f;
-                        c.link_moment[l] += m;
-                        c.link_contacts[l] += w.contacts;
-                    } else {
-                        c.table_force += f;
-                        c.table_moment += m;
-                        c.table_contacts += w.contacts;
-                    }
+                    c.add(&self.shapes, i, f, m, w.contacts);
                 }
             }
         }
@@ -564,6 +572,14 @@ impl GraspSim {
                 (-f, -m, self.contacts.link_contacts[l] > 0)
             })
             .collect()
+    }
+
+    /// The contact stiffness estimate `K_L = k n̂ n̂ᵀ` (N/m, world) per
+    /// model link (indices of [`HandModel::links`]) that the next hand step
+    /// gets (module docs); `None` for a link without contact or before its
+    /// second contact step.
+    pub fn contact_stiffness(&self) -> &[Option<Matrix3<f64>>] {
+        &self.stiffness
     }
 
     /// Nodes of the object touching each contact link.

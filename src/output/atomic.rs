@@ -41,3 +41,50 @@ pub fn write_file_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     }
     result
 }
+
+/// A folder built in a hidden staging place inside the output folder and
+/// moved onto its final name only when everything else is written
+/// ([`StagedDir::install`]); dropped without that (an error, a panic), the
+/// staging place is removed and the old folder, if any, is left alone.
+pub struct StagedDir {
+    root: std::path::PathBuf,
+    dir: std::path::PathBuf,
+}
+
+impl StagedDir {
+    /// Stages `out/<name>` in `out/.<name>.<pid>.<n>.tmp/<name>` (the
+    /// staging root is created; `dir()` itself is not).
+    pub fn new(out: &Path, name: &str) -> std::io::Result<Self> {
+        static COUNTER: AtomicU64 = AtomicU64::new(0);
+        let root = out.join(format!(
+            ".{name}.{}.{}.tmp",
+            std::process::id(),
+            COUNTER.fetch_add(1, Ordering::Relaxed)
+        ));
+        std::fs::create_dir_all(&root)?;
+        Ok(StagedDir {
+            dir: root.join(name),
+            root,
+        })
+    }
+
+    /// Where the folder is built.
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+
+    /// Moves the built folder onto `target`, replacing an old one.
+    pub fn install(self, target: &Path) -> std::io::Result<std::path::PathBuf> {
+        if target.exists() {
+            std::fs::remove_dir_all(target)?;
+        }
+        std::fs::rename(&self.dir, target)?;
+        Ok(target.to_path_buf())
+    }
+}
+
+impl Drop for StagedDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.root);
+    }
+}

@@ -581,6 +581,7 @@ enum Layer {
 /// layers in order and the legend.
 fn render_equal_aspect(
     title: &str,
+    axes: [&str; 2],
     bbox_x: (f64, f64),
     bbox_y: (f64, f64),
     layers: &[Layer],
@@ -601,8 +602,8 @@ fn render_equal_aspect(
             .map_err(draw_err)?;
         chart
             .configure_mesh()
-            .x_desc("x (m)")
-            .y_desc("y (m)")
+            .x_desc(axes[0])
+            .y_desc(axes[1])
             .light_line_style(BLACK.mix(0.05))
             .bold_line_style(BLACK.mix(0.15))
             .draw()
@@ -698,6 +699,18 @@ pub fn write_shapes_plot(
     triangles: &[[usize; 3]],
     shapes: &[(String, Vec<[f64; 2]>)],
 ) -> Result<(), PlotError> {
+    write_shapes_plot_in(path, title, ["x (m)", "y (m)"], triangles, shapes)
+}
+
+/// [`write_shapes_plot`] with the axis labels of the plane the coordinates
+/// are in (e.g. `["u (m)", "z (m)"]` for a grasp's closing plane).
+pub fn write_shapes_plot_in(
+    path: &Path,
+    title: &str,
+    axes: [&str; 2],
+    triangles: &[[usize; 3]],
+    shapes: &[(String, Vec<[f64; 2]>)],
+) -> Result<(), PlotError> {
     let bad = |reason: String| invalid(path, reason);
     if triangles.is_empty() {
         return Err(bad("no triangles".into()));
@@ -758,7 +771,7 @@ pub fn write_shapes_plot(
                 .collect(),
         });
     }
-    let svg = render_equal_aspect(title, bx, by, &layers).map_err(|message| PlotError::Draw {
+    let svg = render_equal_aspect(title, axes, bx, by, &layers).map_err(|message| PlotError::Draw {
         path: path.to_path_buf(),
         message,
     })?;
@@ -864,7 +877,7 @@ pub fn write_markers_plot(path: &Path, title: &str, sets: &[MarkerSet]) -> Resul
             points: s.fitted.iter().map(xy).collect(),
         });
     }
-    let svg = render_equal_aspect(title, bx, by, &layers).map_err(|message| PlotError::Draw {
+    let svg = render_equal_aspect(title, ["x (m)", "y (m)"], bx, by, &layers).map_err(|message| PlotError::Draw {
         path: path.to_path_buf(),
         message,
     })?;

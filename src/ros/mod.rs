@@ -17,6 +17,7 @@ pub mod bag;
 pub mod definition;
 pub mod msg;
 pub mod record;
+pub mod scenario;
 pub mod type_hash;
 
 use serde::de::DeserializeOwned;

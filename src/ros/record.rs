@@ -6,13 +6,18 @@
 //! | topic | type | QoS |
 //! |---|---|---|
 //! | `/clock` | rosgraph_msgs/msg/Clock | clock (best effort, keep last 1) |
-//! | `/joint_states` | sensor_msgs/msg/JointState | default |
+//! | `/joint_states` | sensor_msgs/msg/JointState (only if there are joints) | default |
 //! | `/tf` | tf2_msgs/msg/TFMessage | default (keep last 100 as tf2_ros) |
 //! | `/tf_static` | tf2_msgs/msg/TFMessage | transient local |
 //! | `/rheograsp/contact/<link>` | geometry_msgs/msg/WrenchStamped | default |
 //! | `/rheograsp/support_wrench` | geometry_msgs/msg/WrenchStamped | default |
 //! | `/rheograsp/mesh` | visualization_msgs/msg/Marker (TRIANGLE_LIST) | default |
 //! | `/rheograsp/nodes` | sensor_msgs/msg/PointCloud2 (x, y, z float32, contact uint8) | sensor data |
+//!
+//! The mesh, the nodes and the support wrench are in the object frame
+//! ([`RecorderOptions::object_frame`], the world frame unless set). A frame
+//! without node positions records no `/rheograsp/mesh` and
+//! `/rheograsp/nodes` (to record the shape less often than the forces).
 //!
 //! Stamps are simulation time: `stamp_ns = start_ns + round(t · 1e9)`,
 //! the same in headers, `/clock` and the bag's receive times, so a replay
@@ -157,7 +162,7 @@ pub struct SimFrame<'a> {
     pub surface_triangles: &'a [[usize; 3]],
     /// Contact wrench per instrument link.
     pub wrenches: &'a [LinkWrench],
-    /// What a force plate under the object reads (frame: the world).
+    /// What a force plate under the object reads (N, N m; the object frame).
     pub support_wrench: Option<[f64; 6]>,
     pub joints: &'a JointSample,
     /// Moving frames for `/tf` (link poses).
@@ -167,8 +172,11 @@ pub struct SimFrame<'a> {
 /// Options of a [`BagRecorder`].
 #[derive(Clone, Debug)]
 pub struct RecorderOptions {
-    /// The fixed frame of positions and the support wrench. Default `"world"`.
+    /// The fixed frame. Default `"world"`.
     pub world_frame: String,
+    /// The frame of node positions, the mesh and the support wrench (a
+    /// frame the caller places with TF). Default `None`: the world frame.
+    pub object_frame: Option<String>,
     /// Added to the simulation time for every stamp (ns). Default 0.
     pub start_ns: u64,
     /// Color of the surface marker. Default a light dough color.
@@ -181,6 +189,7 @@ impl Default for RecorderOptions {
     fn default() -> Self {
         RecorderOptions {
             world_frame: "world".to_string(),
+            object_frame: None,
             start_ns: 0,
             mesh_color: ColorRGBA {
                 r: 0.93,
@@ -207,7 +216,7 @@ pub struct BagRecorder {
     bag: BagWriter,
     options: RecorderOptions,
     clock: Topic<Clock>,
-    joint_states: Topic<JointState>,
+    joint_states: Option<Topic<JointState>>,
     tf: Topic<TFMessage>,
     mesh: Topic<Marker>,
     nodes: Topic<PointCloud2>,
@@ -247,7 +256,7 @@ impl BagRecorder {
         tf_qos.depth = 100;
         Ok(BagRecorder {
             clock: bag.add_topic("/clock", Qos::clock())?,
-            joint_states: bag.add_topic("/joint_states", Qos::default_profile())?,
+            joint_states: None,
             tf: bag.add_topic("/tf", tf_qos)?,
             mesh: bag.add_topic("/rheograsp/mesh", Qos::default_profile())?,
             nodes: bag.add_topic("/rheograsp/nodes", Qos::sensor_data())?,
@@ -347,14 +356,18 @@ impl BagRecorder {
         Ok(())
     }
 
-    /// Writes one frame: `/clock`, `/joint_states`, `/tf` (if any
-    /// transforms), one `/rheograsp/contact/<link>` per wrench,
+    /// Writes one frame: `/clock`, `/joint_states` (if any joints), `/tf`
+    /// (if any transforms), one `/rheograsp/contact/<link>` per wrench,
     /// `/rheograsp/support_wrench` (if given), `/rheograsp/mesh` and
-    /// `/rheograsp/nodes`.
+    /// `/rheograsp/nodes` (if any nodes).
     pub fn record(&mut self, f: &SimFrame) -> Result<(), RecordError> {
         self.check(f)?;
         let ns = self.stamp_ns(f.t);
-        let world = self.options.world_frame.clone();
+        let world = self
+            .options
+            .object_frame
+            .clone()
+            .unwrap_or_else(|| self.options.world_frame.clone());
         self.bag.write(
             &self.clock.clone(),
             ns,
@@ -362,14 +375,26 @@ impl BagRecorder {
                 clock: Time::from_nanos(ns as i64),
             },
         )?;
-        let js = JointState {
-            header: self.header(ns, ""),
-            name: f.joints.names.clone(),
-            position: f.joints.position.clone(),
-            velocity: f.joints.velocity.clone(),
-            effort: f.joints.effort.clone(),
-        };
-        self.bag.write(&self.joint_states.clone(), ns, &js)?;
+        if !f.joints.names.is_empty() {
+            let topic = match &self.joint_states {
+                Some(t) => t.clone(),
+                None => {
+                    let t = self
+                        .bag
+                        .add_topic::<JointState>("/joint_states", Qos::default_profile())?;
+                    self.joint_states = Some(t.clone());
+                    t
+                }
+            };
+            let js = JointState {
+                header: self.header(ns, ""),
+                name: f.joints.names.clone(),
+                position: f.joints.position.clone(),
+                velocity: f.joints.velocity.clone(),
+                effort: f.joints.effort.clone(),
+            };
+            self.bag.write(&topic, ns, &js)?;
+        }
         if !f.transforms.is_empty() {
             let tf = self.tf_message(ns, f.transforms);
             self.bag.write(&self.tf.clone(), ns, &tf)?;
@@ -405,17 +430,19 @@ impl BagRecorder {
             };
             self.bag.write(&self.support.clone(), ns, &msg)?;
         }
-        let marker = surface_marker(
-            self.header(ns, &world),
-            "rheograsp",
-            0,
-            f.node_positions,
-            f.surface_triangles,
-            self.options.mesh_color,
-        );
-        self.bag.write(&self.mesh.clone(), ns, &marker)?;
-        let cloud = node_cloud(self.header(ns, &world), f.node_positions, f.node_contact);
-        self.bag.write(&self.nodes.clone(), ns, &cloud)?;
+        if !f.node_positions.is_empty() {
+            let marker = surface_marker(
+                self.header(ns, &world),
+                "rheograsp",
+                0,
+                f.node_positions,
+                f.surface_triangles,
+                self.options.mesh_color,
+            );
+            self.bag.write(&self.mesh.clone(), ns, &marker)?;
+            let cloud = node_cloud(self.header(ns, &world), f.node_positions, f.node_contact);
+            self.bag.write(&self.nodes.clone(), ns, &cloud)?;
+        }
         self.frames += 1;
         self.last_t = f.t;
         Ok(())

@@ -10,6 +10,7 @@ use crate::material::Kappa;
 use crate::trial::protocol::{IntegratorKind, IntegratorSettings, ProtocolSpec, PushMode};
 use crate::world::clock::{lerp, tau_cap, Clock, Sampler};
 use crate::world::{ContactSettings, Dim, DimOps, StepInputs, World, WorldError};
+use super::observe::{ScenarioObserver, StepView};
 use nalgebra::SVector;
 
 /// Failure while running a protocol.
@@ -126,7 +127,32 @@ pub fn run_protocol<const D: usize>(
     integrator: &IntegratorSettings,
     sample_interval: f64,
     extra_instants: &[f64],
+    progress: impl FnMut(f64),
+) -> Result<ProtocolResult<D>, ProtocolError>
+where
+    Dim<D>: DimOps<D>,
+{
+    run_protocol_observed(
+        model,
+        protocol,
+        integrator,
+        sample_interval,
+        extra_instants,
+        progress,
+        &mut (),
+    )
+}
+
+/// [`run_protocol`] with an observer that sees the initial state and every
+/// step (before the release of that step is applied).
+pub fn run_protocol_observed<const D: usize>(
+    model: &FeModel<D>,
+    protocol: &ProtocolSpec,
+    integrator: &IntegratorSettings,
+    sample_interval: f64,
+    extra_instants: &[f64],
     mut progress: impl FnMut(f64),
+    observer: &mut impl ScenarioObserver<D>,
 ) -> Result<ProtocolResult<D>, ProtocolError>
 where
     Dim<D>: DimOps<D>,
@@ -165,6 +191,12 @@ where
     let mut peak: f64 = 0.0;
     let mut end_of_hold = 0.0;
     let mut last_progress = 0.0;
+    observer.observe(&StepView {
+        world: &world,
+        out: None,
+        pushed_nodes: &pushed,
+        sampled: true,
+    });
     while !clock.done(world.time()) {
         let plan = clock.plan(world.time());
         let out = world.step(
@@ -186,7 +218,14 @@ where
             .unwrap_or(0.0);
         peak = peak.max(b);
         let now = [b, p];
-        for (ts, w) in sampler.due(out.t) {
+        let due = sampler.due(out.t);
+        observer.observe(&StepView {
+            world: &world,
+            out: Some(&out),
+            pushed_nodes: &pushed,
+            sampled: !due.is_empty() || clock.done(out.t),
+        });
+        for (ts, w) in due {
             let v = lerp(&prev, &now, w);
             t_samples.push(ts);
             fb.push(v[0]);

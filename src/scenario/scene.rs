@@ -11,6 +11,7 @@ use crate::fem::{FeModel, State};
 use crate::material::Kappa;
 use crate::world::clock::{tau_cap, Clock, Sampler};
 use crate::world::{ContactSettings, Dim, DimOps, InstrumentOf, StepInputs, World, WorldError};
+use super::observe::{ScenarioObserver, StepView};
 use nalgebra::SVector;
 use std::time::Instant;
 
@@ -154,7 +155,23 @@ pub fn run_contact_scene<const D: usize>(
     instruments: &[InstrumentOf<D>],
     interface_pairs: &[(usize, usize)],
     p: &SceneParams,
+    progress: impl FnMut(f64),
+) -> Result<ContactRun<D>, WorldError>
+where
+    Dim<D>: DimOps<D>,
+{
+    run_contact_scene_observed(model, instruments, interface_pairs, p, progress, &mut ())
+}
+
+/// [`run_contact_scene`] with an observer that sees the initial state and
+/// every step.
+pub fn run_contact_scene_observed<const D: usize>(
+    model: &FeModel<D>,
+    instruments: &[InstrumentOf<D>],
+    interface_pairs: &[(usize, usize)],
+    p: &SceneParams,
     mut progress: impl FnMut(f64),
+    observer: &mut impl ScenarioObserver<D>,
 ) -> Result<ContactRun<D>, WorldError>
 where
     Dim<D>: DimOps<D>,
@@ -182,6 +199,12 @@ where
     let mut max_pen: f64 = 0.0;
     let mut max_gap: f64 = 0.0;
     let mut last_progress = 0.0;
+    observer.observe(&StepView {
+        world: &world,
+        out: None,
+        pushed_nodes: &[],
+        sampled: true,
+    });
     while !clock.done(world.time()) {
         let plan = clock.plan(world.time());
         let out = world.step(
@@ -205,7 +228,14 @@ where
         if out.kappa_switched {
             clock.set_h_max(p.dt.unwrap_or_else(|| tau_cap(world.model(), Kappa::Unloading)));
         }
-        for (ts, w) in sampler.due(out.t) {
+        let due = sampler.due(out.t);
+        observer.observe(&StepView {
+            world: &world,
+            out: Some(&out),
+            pushed_nodes: &[],
+            sampled: !due.is_empty() || clock.done(out.t),
+        });
+        for (ts, w) in due {
             res_t.push(ts);
             res_fb.push(prev_fb + w * (fb - prev_fb));
             res_fi.push(

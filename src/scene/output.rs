@@ -5,7 +5,7 @@
 #![allow(clippy::result_large_err)] // see config.rs
 
 use super::config::{load_scene, SceneError, SceneSetup};
-use super::run::{run_scene, SceneResult};
+use super::run::{run_scene_observed, SceneResult};
 use crate::output::plot::{write_line_plot, write_shapes_plot, LinePlot, Series};
 use crate::trial::output::write_atomic;
 use serde_json::{json, Value};
@@ -26,7 +26,15 @@ pub fn run_scene_file(path: &Path) -> Result<SceneRun, SceneError> {
 
 /// Runs a resolved scene.
 pub fn run_setup(setup: SceneSetup) -> Result<SceneRun, SceneError> {
-    let result = run_scene(&setup, |_| {}).map_err(|source| SceneError::Run {
+    run_setup_observed(setup, &mut ())
+}
+
+/// [`run_setup`] with an observer of every step (a ROS 2 bag).
+pub fn run_setup_observed(
+    setup: SceneSetup,
+    observer: &mut impl crate::scenario::observe::ScenarioObserver<2>,
+) -> Result<SceneRun, SceneError> {
+    let result = run_scene_observed(&setup, |_| {}, observer).map_err(|source| SceneError::Run {
         file: setup.file.clone(),
         source,
     })?;

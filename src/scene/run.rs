@@ -3,7 +3,8 @@
 
 use super::config::SceneSetup;
 use crate::fem::{FeModel, State};
-use crate::scenario::scene::{run_contact_scene, SceneParams};
+use crate::scenario::observe::ScenarioObserver;
+use crate::scenario::scene::{run_contact_scene_observed, SceneParams};
 use crate::world::WorldError;
 
 pub use crate::contact::contacts::RemeshEvent;
@@ -84,12 +85,22 @@ fn row3(v: &[f64]) -> [f64; 3] {
 
 /// Runs a scene. `progress(fraction)` is called now and then.
 pub fn run_scene(setup: &SceneSetup, progress: impl FnMut(f64)) -> Result<SceneResult, WorldError> {
-    let r = run_contact_scene(
+    run_scene_observed(setup, progress, &mut ())
+}
+
+/// [`run_scene`] with an observer of every step (a ROS 2 bag).
+pub fn run_scene_observed(
+    setup: &SceneSetup,
+    progress: impl FnMut(f64),
+    observer: &mut impl ScenarioObserver<2>,
+) -> Result<SceneResult, WorldError> {
+    let r = run_contact_scene_observed(
         &setup.model,
         &setup.instruments,
         &setup.interface_pairs,
         &scene_params(setup),
         progress,
+        observer,
     )?;
     Ok(SceneResult {
         t: r.t,

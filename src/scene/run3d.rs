@@ -37,7 +37,7 @@ use crate::contact::instrument3d::{Instrument3, Path3, PathSpec3, ShapeKind3, Sh
 use crate::fem::{FeModel, ModelOptions, State, StrainMeasure};
 use crate::mesh::box3d::box_tets;
 use crate::mesh::Mesh;
-use crate::scenario::scene::{run_contact_scene, SceneParams};
+use crate::scenario::scene::{run_contact_scene_observed, SceneParams};
 use crate::trial::config::{MaterialConfig, OutputConfig};
 use crate::trial::output::write_atomic;
 use nalgebra::Vector3;
@@ -495,12 +495,22 @@ pub fn run_scene3d(
     setup: &Scene3dSetup,
     progress: impl FnMut(f64),
 ) -> Result<Scene3dResult, Scene3dError> {
-    let r = run_contact_scene(
+    run_scene3d_observed(setup, progress, &mut ())
+}
+
+/// [`run_scene3d`] with an observer of every step (a ROS 2 bag).
+pub fn run_scene3d_observed(
+    setup: &Scene3dSetup,
+    progress: impl FnMut(f64),
+    observer: &mut impl crate::scenario::observe::ScenarioObserver<3>,
+) -> Result<Scene3dResult, Scene3dError> {
+    let r = run_contact_scene_observed(
         &setup.model,
         &setup.instruments,
         &[],
         &scene3d_params(setup),
         progress,
+        observer,
     )?;
     Ok(Scene3dResult {
         t: r.t,

@@ -4,7 +4,7 @@
 //! not at all; other files in the folder are left alone.
 
 use super::config::{ResolvedTrial, ShapeKind, TrialError};
-use super::protocol::{run_protocol, ProtocolError, ProtocolResult, PushMode};
+use super::protocol::{ProtocolError, ProtocolResult, PushMode};
 use crate::fem::FeModel;
 use crate::mesh::structured::rectangle;
 use crate::mesh::Mesh;
@@ -175,15 +175,30 @@ pub fn run_model<const D: usize>(
 where
     crate::world::Dim<D>: crate::world::DimOps<D>,
 {
+    run_model_observed(trial, model, progress, &mut ())
+}
+
+/// [`run_model`] with an observer of every step (a ROS 2 bag, see
+/// [`crate::ros::scenario`]).
+pub fn run_model_observed<const D: usize>(
+    trial: &ResolvedTrial,
+    model: FeModel<D>,
+    progress: impl FnMut(f64),
+    observer: &mut impl crate::scenario::observe::ScenarioObserver<D>,
+) -> Result<TrialRun<D>, RunError>
+where
+    crate::world::Dim<D>: crate::world::DimOps<D>,
+{
     let c = &trial.config;
     let start = Instant::now();
-    let result = run_protocol(
+    let result = crate::scenario::protocol::run_protocol_observed(
         &model,
         &c.protocol,
         &c.integrator,
         c.output.sample_interval,
         &c.output.extra_instants,
         progress,
+        observer,
     )
     .map_err(|source| RunError::Protocol {
         file: trial.file.clone(),
