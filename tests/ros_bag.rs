@@ -1066,20 +1066,25 @@ fn bag_series_mcap(dir: &Path) -> Value {
         let m = m.unwrap();
         let ty = m.channel.schema.as_ref().unwrap().name.clone();
         match ty.as_str() {
-            "rosgraph_msgs/msg/Clock" => clock.push(ns(&decode_cdr::<Clock>(&m.data).unwrap().clock)),
+            "rosgraph_msgs/msg/Clock" => {
+                clock.push(ns(&decode_cdr::<Clock>(&m.data).unwrap().clock))
+            }
             "geometry_msgs/msg/WrenchStamped" => {
                 let w: WrenchStamped = decode_cdr(&m.data).unwrap();
                 let (f, t) = (w.wrench.force, w.wrench.torque);
-                wrench.entry(m.channel.topic.clone()).or_default().push(json!([
-                    ns(&w.header.stamp),
-                    w.header.frame_id,
-                    f.x,
-                    f.y,
-                    f.z,
-                    t.x,
-                    t.y,
-                    t.z
-                ]));
+                wrench
+                    .entry(m.channel.topic.clone())
+                    .or_default()
+                    .push(json!([
+                        ns(&w.header.stamp),
+                        w.header.frame_id,
+                        f.x,
+                        f.y,
+                        f.z,
+                        t.x,
+                        t.y,
+                        t.z
+                    ]));
             }
             "tf2_msgs/msg/TFMessage" => {
                 for ts in decode_cdr::<TFMessage>(&m.data).unwrap().transforms {
@@ -1097,17 +1102,19 @@ fn bag_series_mcap(dir: &Path) -> Value {
                             q.w
                         ]));
                     } else {
-                        tf.entry(ts.child_frame_id.clone()).or_default().push(json!([
-                            ns(&ts.header.stamp),
-                            ts.header.frame_id,
-                            p.x,
-                            p.y,
-                            p.z,
-                            q.x,
-                            q.y,
-                            q.z,
-                            q.w
-                        ]));
+                        tf.entry(ts.child_frame_id.clone())
+                            .or_default()
+                            .push(json!([
+                                ns(&ts.header.stamp),
+                                ts.header.frame_id,
+                                p.x,
+                                p.y,
+                                p.z,
+                                q.x,
+                                q.y,
+                                q.z,
+                                q.w
+                            ]));
                     }
                 }
             }
@@ -1115,7 +1122,9 @@ fn bag_series_mcap(dir: &Path) -> Value {
                 let c: PointCloud2 = decode_cdr(&m.data).unwrap();
                 let field = |n: &str| c.fields.iter().find(|f| f.name == n).unwrap().clone();
                 let (fx, fy, fz, fc) = (field("x"), field("y"), field("z"), field("contact"));
-                assert!([&fx, &fy, &fz].iter().all(|f| f.datatype == PointField::FLOAT32));
+                assert!([&fx, &fy, &fz]
+                    .iter()
+                    .all(|f| f.datatype == PointField::FLOAT32));
                 assert_eq!(fc.datatype, PointField::UINT8);
                 let n = (c.width * c.height) as usize;
                 let f32_at = |i: usize, f: &PointField| {
@@ -1133,7 +1142,12 @@ fn bag_series_mcap(dir: &Path) -> Value {
             "visualization_msgs/msg/Marker" => {
                 let mk: Marker = decode_cdr(&m.data).unwrap();
                 let pts: Vec<Value> = mk.points.iter().map(|p| json!([p.x, p.y, p.z])).collect();
-                mesh.push(json!([ns(&mk.header.stamp), mk.header.frame_id, mk.type_, pts]));
+                mesh.push(json!([
+                    ns(&mk.header.stamp),
+                    mk.header.frame_id,
+                    mk.type_,
+                    pts
+                ]));
             }
             "sensor_msgs/msg/JointState" => joint_states += 1,
             other => panic!("unexpected type {other} on {}", m.channel.topic),
@@ -1265,28 +1279,53 @@ fn check_frames(bag: &Value, dim: usize) {
         .map(|c| c.as_i64().unwrap())
         .collect();
     assert!(clock.len() > 2 && clock[0] == 0);
-    assert!(clock.windows(2).all(|w| w[1] > w[0]), "clock not increasing");
+    assert!(
+        clock.windows(2).all(|w| w[1] > w[0]),
+        "clock not increasing"
+    );
     assert_eq!(bag["joint_states"], 0, "instruments are not joints");
     let st = &bag["tf_static"].as_array().unwrap()[0];
-    assert_eq!((st[0].as_str(), st[1].as_str()), (Some("world"), Some("object")));
+    assert_eq!(
+        (st[0].as_str(), st[1].as_str()),
+        (Some("world"), Some("object"))
+    );
     let q: [f64; 4] = std::array::from_fn(|k| st[5 + k].as_f64().unwrap());
-    let up = rotate(q, if dim == 2 { [0.0, 1.0, 0.0] } else { [0.0, 0.0, 1.0] });
-    assert!((up[2] - 1.0).abs() < 1e-12, "object vertical -> world {up:?}");
+    let up = rotate(
+        q,
+        if dim == 2 {
+            [0.0, 1.0, 0.0]
+        } else {
+            [0.0, 0.0, 1.0]
+        },
+    );
+    assert!(
+        (up[2] - 1.0).abs() < 1e-12,
+        "object vertical -> world {up:?}"
+    );
     let nodes = bag["nodes"].as_array().unwrap();
     let mesh = bag["mesh"].as_array().unwrap();
     assert_eq!(nodes.len(), mesh.len());
     assert!(nodes.len() >= 3 && nodes.len() < clock.len() + 1);
     for (n, m) in nodes.iter().zip(mesh) {
         assert_eq!(n[0], m[0]);
-        assert_eq!((n[1].as_str(), m[1].as_str()), (Some("object"), Some("object")));
+        assert_eq!(
+            (n[1].as_str(), m[1].as_str()),
+            (Some("object"), Some("object"))
+        );
         assert_eq!(m[2], 11, "TRIANGLE_LIST");
         let pts = m[3].as_array().unwrap();
         assert!(!pts.is_empty() && pts.len() % 3 == 0);
         // every marker vertex is one of the nodes (f32 vs f64)
         let xyz = n[2].as_array().unwrap();
-        let p0: Vec<f64> = pts[0].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
-        assert!(xyz.iter().any(|x| (0..3)
-            .all(|k| (x[k].as_f64().unwrap() - p0[k]).abs() < 1e-7)));
+        let p0: Vec<f64> = pts[0]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect();
+        assert!(xyz
+            .iter()
+            .any(|x| (0..3).all(|k| (x[k].as_f64().unwrap() - p0[k]).abs() < 1e-7)));
     }
     if dim == 2 {
         for n in nodes {
@@ -1322,14 +1361,18 @@ fn same_shape(bag: &[[f64; 3]], out: &[Vec<f64>], what: &str) {
         for k in 0..3 {
             let want = o.get(k).copied().unwrap_or(0.0);
             // float32 in the cloud: half an ulp of ~0.1 m is 4e-9 m
-            assert!((b[k] - want).abs() < 1e-8, "{what}: node {i}[{k}] {} vs {want}", b[k]);
+            assert!(
+                (b[k] - want).abs() < 1e-8,
+                "{what}: node {i}[{k}] {} vs {want}",
+                b[k]
+            );
         }
     }
 }
 
 fn shapes_json(out: &Path) -> Vec<(String, f64, Vec<Vec<f64>>)> {
-    let s: Value = serde_json::from_str(&std::fs::read_to_string(out.join("shapes.json")).unwrap())
-        .unwrap();
+    let s: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("shapes.json")).unwrap()).unwrap();
     s.as_object()
         .unwrap()
         .iter()
@@ -1342,7 +1385,13 @@ fn shapes_json(out: &Path) -> Vec<(String, f64, Vec<Vec<f64>>)> {
                     .as_array()
                     .unwrap()
                     .iter()
-                    .map(|p| p.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect())
+                    .map(|p| {
+                        p.as_array()
+                            .unwrap()
+                            .iter()
+                            .map(|x| x.as_f64().unwrap())
+                            .collect()
+                    })
                     .collect(),
             )
         })
@@ -1361,20 +1410,42 @@ fn check_trial_bag(bag: &Value, out: &Path, dim: usize, t_release: f64) {
     assert_eq!(support.len(), bag["clock"].as_array().unwrap().len());
     let (head, rows) = read_csv(&out.join("forces.csv"));
     let (cb, cp) = (col(&head, "bottom_force"), col(&head, "pusher_force"));
-    let scale = rows.iter().map(|r| r[cb].abs().max(r[cp].abs())).fold(0.0, f64::max);
+    let scale = rows
+        .iter()
+        .map(|r| r[cb].abs().max(r[cp].abs()))
+        .fold(0.0, f64::max);
     assert!(scale > 0.0);
     // the first frame after the release (the pusher's series restarts at 0)
-    let after = pusher.iter().find(|(t, _)| *t > t_release + 1e-9).unwrap().0;
+    let after = pusher
+        .iter()
+        .find(|(t, _)| *t > t_release + 1e-9)
+        .unwrap()
+        .0;
     for r in &rows {
         let t = r[0];
-        close(-at(&support, t)[vert], r[cb], scale, &format!("bottom force at {t}"));
+        close(
+            -at(&support, t)[vert],
+            r[cb],
+            scale,
+            &format!("bottom force at {t}"),
+        );
         if !(t > t_release + 1e-9 && t < after + 1e-9) {
-            close(at(&pusher, t)[vert], r[cp], scale, &format!("pusher force at {t}"));
+            close(
+                at(&pusher, t)[vert],
+                r[cp],
+                scale,
+                &format!("pusher force at {t}"),
+            );
         }
     }
     let mesh: Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("mesh.json")).unwrap()).unwrap();
-    let pushed: Vec<usize> = mesh["top"].as_array().unwrap().iter().map(|x| x.as_u64().unwrap() as usize).collect();
+    let pushed: Vec<usize> = mesh["top"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_u64().unwrap() as usize)
+        .collect();
     let mut matched = Vec::new();
     for (label, t, pos) in shapes_json(out) {
         if let Some((xyz, flags)) = nodes_at(bag, t) {
@@ -1387,7 +1458,10 @@ fn check_trial_bag(bag: &Value, out: &Path, dim: usize, t_release: f64) {
         }
     }
     for l in ["initial", "held", "final"] {
-        assert!(matched.iter().any(|m| m == l), "no cloud for {l}: {matched:?}");
+        assert!(
+            matched.iter().any(|m| m == l),
+            "no cloud for {l}: {matched:?}"
+        );
     }
 }
 
@@ -1447,23 +1521,37 @@ fn check_scene_bag(bag: &Value, out: &Path, dim: usize, instruments: &[&str]) {
             })
             .collect();
         let cols: Vec<usize> = if dim == 2 {
-            ["fx", "fy", "torque"].iter().map(|c| col(&head, &format!("{name}_{c}"))).collect()
+            ["fx", "fy", "torque"]
+                .iter()
+                .map(|c| col(&head, &format!("{name}_{c}")))
+                .collect()
         } else {
             ["fx", "fy", "fz", "mx", "my", "mz"]
                 .iter()
                 .map(|c| col(&head, &format!("{name}_{c}")))
                 .collect()
         };
-        let picks: Vec<usize> = if dim == 2 { vec![0, 1, 5] } else { (0..6).collect() };
+        let picks: Vec<usize> = if dim == 2 {
+            vec![0, 1, 5]
+        } else {
+            (0..6).collect()
+        };
         let pcols: Vec<usize> = if dim == 2 {
-            ["x", "y", "angle"].iter().map(|c| col(&phead, &format!("{name}_{c}"))).collect()
+            ["x", "y", "angle"]
+                .iter()
+                .map(|c| col(&phead, &format!("{name}_{c}")))
+                .collect()
         } else {
             ["x", "y", "z", "rx", "ry", "rz"]
                 .iter()
                 .map(|c| col(&phead, &format!("{name}_{c}")))
                 .collect()
         };
-        let ppicks: Vec<usize> = if dim == 2 { vec![0, 1, 5] } else { (0..6).collect() };
+        let ppicks: Vec<usize> = if dim == 2 {
+            vec![0, 1, 5]
+        } else {
+            (0..6).collect()
+        };
         let cc = col(&head, &format!("{name}_contacts"));
         for (k, r) in rows.iter().enumerate() {
             let t = r[0];
@@ -1485,7 +1573,12 @@ fn check_scene_bag(bag: &Value, out: &Path, dim: usize, instruments: &[&str]) {
     for (k, r) in rows.iter().enumerate() {
         let t = r[0];
         if let Some(s) = &support {
-            close(-at(s, t)[vert], r[cb], scale, &format!("bottom force at {t}"));
+            close(
+                -at(s, t)[vert],
+                r[cb],
+                scale,
+                &format!("bottom force at {t}"),
+            );
         }
         // the cloud of the step the sample fell in: its flags are the
         // nodes touching an instrument, as counted in forces.csv
@@ -1515,7 +1608,10 @@ fn check_scene_bag(bag: &Value, out: &Path, dim: usize, instruments: &[&str]) {
                 matched.push(label);
             }
         }
-        assert!(matched.iter().any(|m| m == "final"), "no cloud for the final shape: {matched:?}");
+        assert!(
+            matched.iter().any(|m| m == "final"),
+            "no cloud for the final shape: {matched:?}"
+        );
     }
 }
 
@@ -1598,7 +1694,11 @@ fn scene_bags_2d_and_3d_match_forces_poses_and_contacts() {
     let tmp = tempfile::tempdir().unwrap();
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     for (dim, file, names) in [
-        (2, "config/scenes/fig4-5-semicircle-switching.toml", vec!["pusher"]),
+        (
+            2,
+            "config/scenes/fig4-5-semicircle-switching.toml",
+            vec!["pusher"],
+        ),
         (3, "config/scenes3d/ball-press-slab.toml", vec!["ball"]),
     ] {
         let out = tmp.path().join(format!("scene{dim}"));

@@ -3,10 +3,10 @@
 use super::progress::LazyProgress;
 use anyhow::Result;
 use clap::Args;
-use rheograsp::trial::config::load_trial;
 use rheograsp::output::atomic::StagedDir;
 use rheograsp::ros::scenario::ScenarioBag;
 use rheograsp::scenario::observe::ScenarioObserver;
+use rheograsp::trial::config::load_trial;
 use rheograsp::trial::output::{
     build_model, build_model_3d, run_model_observed, write_outputs, TrialRun,
 };

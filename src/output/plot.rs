@@ -771,10 +771,11 @@ pub fn write_shapes_plot_in(
                 .collect(),
         });
     }
-    let svg = render_equal_aspect(title, axes, bx, by, &layers).map_err(|message| PlotError::Draw {
-        path: path.to_path_buf(),
-        message,
-    })?;
+    let svg =
+        render_equal_aspect(title, axes, bx, by, &layers).map_err(|message| PlotError::Draw {
+            path: path.to_path_buf(),
+            message,
+        })?;
     write_atomic(path, &svg)
 }
 
@@ -877,10 +878,13 @@ pub fn write_markers_plot(path: &Path, title: &str, sets: &[MarkerSet]) -> Resul
             points: s.fitted.iter().map(xy).collect(),
         });
     }
-    let svg = render_equal_aspect(title, ["x (m)", "y (m)"], bx, by, &layers).map_err(|message| PlotError::Draw {
-        path: path.to_path_buf(),
-        message,
-    })?;
+    let svg =
+        render_equal_aspect(title, ["x (m)", "y (m)"], bx, by, &layers).map_err(|message| {
+            PlotError::Draw {
+                path: path.to_path_buf(),
+                message,
+            }
+        })?;
     write_atomic(path, &svg)
 }
 

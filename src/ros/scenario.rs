@@ -149,7 +149,7 @@ impl ScenarioBag {
                 f.and_then(|f| f.get(k)).map_or(0.0, |x| -x)
             }))
         };
-        let pushing = world.group("pusher").is_some() && !v.pushed_nodes.is_empty();
+        let pushing = !v.pushed_nodes.is_empty();
         if pushing || self.had_pusher {
             self.had_pusher = true;
             wrenches.push(LinkWrench {

@@ -19,7 +19,8 @@ where
     /// The step's output; `None` for the initial state (no forces yet).
     pub out: Option<&'a StepOutput<D>>,
     /// Nodes driven by the kinematic group `"pusher"` while it is active
-    /// (the trial's push–hold; empty in scenes).
+    /// (the trial's push–hold, its release step included; empty after the
+    /// release and in scenes).
     pub pushed_nodes: &'a [usize],
     /// True when the scenario's series got a sample in this step (and for
     /// the initial state and the last step).

@@ -4,13 +4,13 @@
 //! the [`Clock`] with the events end of push, release (the pusher group is
 //! removed and κ = −1, Eq. 2.31) and end, plus extra snapshot instants.
 
+use super::observe::{ScenarioObserver, StepView};
 use crate::contact::kappa::KappaControl;
 use crate::fem::{FeModel, State, Trajectory};
 use crate::material::Kappa;
 use crate::trial::protocol::{IntegratorKind, IntegratorSettings, ProtocolSpec, PushMode};
 use crate::world::clock::{lerp, tau_cap, Clock, Sampler};
 use crate::world::{ContactSettings, Dim, DimOps, StepInputs, World, WorldError};
-use super::observe::{ScenarioObserver, StepView};
 use nalgebra::SVector;
 
 /// Failure while running a protocol.
@@ -197,6 +197,7 @@ where
         pushed_nodes: &pushed,
         sampled: true,
     });
+    let mut released = false;
     while !clock.done(world.time()) {
         let plan = clock.plan(world.time());
         let out = world.step(
@@ -222,7 +223,7 @@ where
         observer.observe(&StepView {
             world: &world,
             out: Some(&out),
-            pushed_nodes: &pushed,
+            pushed_nodes: if released { &[] } else { &pushed },
             sampled: !due.is_empty() || clock.done(out.t),
         });
         for (ts, w) in due {
@@ -242,6 +243,7 @@ where
                 shapes.push(("held".to_string(), te, world.positions()));
                 // release: remove the pusher, switch κ (Eq. 2.31)
                 world.remove_group("pusher");
+                released = true;
                 world.set_kappa(Kappa::Unloading);
                 clock.restart_ladder();
                 clock.set_h_max(max_step(Kappa::Unloading));

@@ -3,6 +3,7 @@
 //! (events at every waypoint time and snapshot instant; the step cap follows
 //! κ), sampled every `sample_interval`.
 
+use super::observe::{ScenarioObserver, StepView};
 use crate::contact::contacts::{ContactEventKind, RemeshEvent};
 use crate::contact::kappa::{KappaControl, KappaRule};
 use crate::contact::remesh::RemeshOptions;
@@ -11,7 +12,6 @@ use crate::fem::{FeModel, State};
 use crate::material::Kappa;
 use crate::world::clock::{tau_cap, Clock, Sampler};
 use crate::world::{ContactSettings, Dim, DimOps, InstrumentOf, StepInputs, World, WorldError};
-use super::observe::{ScenarioObserver, StepView};
 use nalgebra::SVector;
 use std::time::Instant;
 

@@ -34,10 +34,11 @@ pub fn run_setup_observed(
     setup: SceneSetup,
     observer: &mut impl crate::scenario::observe::ScenarioObserver<2>,
 ) -> Result<SceneRun, SceneError> {
-    let result = run_scene_observed(&setup, |_| {}, observer).map_err(|source| SceneError::Run {
-        file: setup.file.clone(),
-        source,
-    })?;
+    let result =
+        run_scene_observed(&setup, |_| {}, observer).map_err(|source| SceneError::Run {
+            file: setup.file.clone(),
+            source,
+        })?;
     let summary = summary_json(&setup, &result);
     Ok(SceneRun {
         setup,
