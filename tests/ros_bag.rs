@@ -1358,13 +1358,12 @@ fn nodes_at(bag: &Value, t: f64) -> Option<(Vec<[f64; 3]>, Vec<u8>)> {
 fn same_shape(bag: &[[f64; 3]], out: &[Vec<f64>], what: &str) {
     assert_eq!(bag.len(), out.len(), "{what}: node count");
     for (i, (b, o)) in bag.iter().zip(out).enumerate() {
-        for k in 0..3 {
+        for (k, got) in b.iter().enumerate() {
             let want = o.get(k).copied().unwrap_or(0.0);
             // float32 in the cloud: half an ulp of ~0.1 m is 4e-9 m
             assert!(
-                (b[k] - want).abs() < 1e-8,
-                "{what}: node {i}[{k}] {} vs {want}",
-                b[k]
+                (got - want).abs() < 1e-8,
+                "{what}: node {i}[{k}] {got} vs {want}"
             );
         }
     }
