@@ -331,3 +331,96 @@ fn report_residual_describes_the_returned_state() {
         );
     }
 }
+
+/// `stable_structure` (one masked symbolic structure for every set of
+/// prescribed dofs, sets near the last factorized one solved as a Schur
+/// complement update of it) against the default condensed path, which
+/// analyses and factorizes every set afresh: a contact-like sequence of
+/// constraint sets on the Cauchy slab — the bottom fixed, top nodes
+/// prescribed one after another, some released again, the rows pushed in a
+/// different order each step, step sizes changing — gives the same
+/// displacements, branch stresses and multipliers (per row) to 1e-9
+/// relative, with fewer factorizations than constraint sets.
+#[test]
+fn stable_structure_with_updates_matches_condensed() {
+    let m = slab_3d(
+        [0.02, 0.01, 0.02],
+        0.005,
+        [4, 2, 2],
+        sweets1(),
+        StrainMeasure::Cauchy,
+    )
+    .unwrap();
+    let n = m.n_dofs();
+    let bottom: Vec<usize> = m.mesh.node_set("bottom").to_vec();
+    let top: Vec<usize> = m.mesh.node_set("top").to_vec();
+    assert!(top.len() >= 12, "{} top nodes", top.len());
+    // step i: the top nodes in contact (pressed down, held sideways)
+    let hs = [1e-3, 1e-3, 2e-3, 2e-3, 2e-3, 4e-3, 4e-3, 4e-3, 4e-3, 4e-3, 4e-3, 4e-3];
+    let touching = |i: usize| -> Vec<usize> {
+        let k = (i + 1).min(top.len());
+        let mut t: Vec<usize> = top[..k].to_vec();
+        if i >= 9 {
+            // two released again
+            t.retain(|&nd| nd != top[1] && nd != top[3]);
+        }
+        if i % 2 == 1 {
+            t.reverse();
+        }
+        t
+    };
+    let cons_at = |i: usize| -> ConstraintSet {
+        let mut cons = ConstraintSet::new();
+        let gb = cons.group("bottom");
+        let gc = cons.group("contact");
+        for &nd in &bottom {
+            for k in 0..3 {
+                cons.prescribe(nd * 3 + k, Trajectory::constant(0.0), gb);
+            }
+        }
+        let t1: f64 = hs[..=i].iter().sum();
+        for &nd in &touching(i) {
+            cons.prescribe(nd * 3, Trajectory::constant(0.0), gc);
+            cons.prescribe(nd * 3 + 1, Trajectory::constant(0.0), gc);
+            cons.prescribe(nd * 3 + 2, Trajectory::constant(-0.01 * t1), gc);
+        }
+        cons
+    };
+    let mut gravity = vec![0.0; n];
+    for d in (2..n).step_by(3) {
+        gravity[d] = -1e-3;
+    }
+    let mut reference = ImplicitSolver::new();
+    let mut stable = ImplicitSolver::new();
+    stable.stable_structure = true;
+    // with 20: updates that add, updates that add and free (step 9), and
+    // sets too far from the base, which become new bases (step 10)
+    stable.max_update_rank = 20;
+    let (mut st_r, mut st_s) = (rest(&m), rest(&m));
+    for (i, &h) in hs.iter().enumerate() {
+        let cons = cons_at(i);
+        let (a, ra) = reference.step(&m, &cons, &st_r, h, &gravity).unwrap();
+        let (b, rb) = stable.step(&m, &cons, &st_s, h, &gravity).unwrap();
+        let du = max_diff(&a.u, &b.u) / max_abs(&a.u);
+        let ds = max_diff(&a.branch, &b.branch) / max_abs(&a.branch);
+        let dl = max_diff(&ra.multipliers, &rb.multipliers) / max_abs(&ra.multipliers);
+        assert!(
+            du < 1e-9 && ds < 1e-9 && dl < 1e-9,
+            "step {i}: rel. diff. u {du:e}, σ {ds:e}, ℓ {dl:e}"
+        );
+        (st_r, st_s) = (a, b);
+    }
+    println!(
+        "{} constraint sets: factorizations condensed {}, stable structure {}",
+        hs.len(),
+        reference.factorizations,
+        stable.factorizations
+    );
+    assert!(max_abs(&st_r.u) > 1e-5, "the test must deform");
+    assert!(
+        stable.factorizations < reference.factorizations,
+        "updates must save factorizations: {} vs {}",
+        stable.factorizations,
+        reference.factorizations
+    );
+}

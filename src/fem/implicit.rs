@@ -69,10 +69,12 @@ use super::Kinematics;
 use crate::linalg::{LinalgError, SparseLu, Triplets};
 use crate::material::Kappa;
 use condensed::{CondensedFactor, CondensedPattern};
+use masked::{MaskedBase, MaskedFactor, Prescribed, MASKED_KEY_BIT};
 use nalgebra::SMatrix;
 use std::sync::Arc;
 
 mod condensed;
+mod masked;
 mod rotation;
 
 /// Per-region step coefficients.
@@ -133,6 +135,15 @@ enum Factor {
     },
     /// Prescribed dofs condensed out, K_ff by sparse Cholesky.
     Condensed(CondensedFactor),
+    /// Prescribed dofs masked in the structure of the unconstrained matrix
+    /// (one symbolic analysis for every constraint pattern), possibly as a
+    /// low-rank update of another pattern's factorization
+    /// ([`ImplicitSolver::stable_structure`]). `owns_base`: the factor was
+    /// made with its base (its bytes count the base's).
+    Masked {
+        f: MaskedFactor,
+        owns_base: bool,
+    },
 }
 
 impl Factor {
@@ -142,6 +153,7 @@ impl Factor {
         match self {
             Factor::Kkt { lu, .. } => lu.solve_in_place(b),
             Factor::Condensed(c) => c.solve_in_place(b),
+            Factor::Masked { f, .. } => f.solve_in_place(b),
         }
     }
 
@@ -150,6 +162,9 @@ impl Factor {
         match self {
             Factor::Kkt { bytes, .. } => *bytes,
             Factor::Condensed(c) => c.bytes(),
+            Factor::Masked { f, owns_base } => {
+                f.bytes() + if *owns_base { f.base().bytes() } else { 0 }
+            }
         }
     }
 }
@@ -193,9 +208,19 @@ impl FactorCache {
         self.entries.push((key, f, self.clock));
     }
 
-    /// Drops the entries whose constraint pattern is not in `keep`.
+    /// Drops the entries whose constraint pattern is not in `keep` (masked
+    /// entries, keyed by their rows, are kept).
     fn retain_patterns(&mut self, keep: &[u64]) {
-        self.entries.retain(|(k, _, _)| keep.contains(&k.2));
+        self.entries
+            .retain(|(k, _, _)| k.2 & MASKED_KEY_BIT != 0 || keep.contains(&k.2));
+    }
+
+    /// Drops the masked entries built on `base`.
+    fn remove_base(&mut self, base: &Arc<MaskedBase>) {
+        self.entries.retain(|(_, f, _)| match &**f {
+            Factor::Masked { f, .. } => !Arc::ptr_eq(f.base(), base),
+            _ => true,
+        });
     }
 }
 
@@ -304,7 +329,32 @@ pub struct ImplicitSolver {
     /// Strains at the end of the last nonlinear step: (strain measure, u, E per element),
     /// reused as E(F_n) when the next step starts from that u.
     last_strain: Option<(super::StrainMeasure, Vec<f64>, Vec<f64>)>,
+    /// One symbolic structure for every constraint pattern whose rows are
+    /// single prescribed dofs (default false): the prescribed dofs are
+    /// masked in the structure of the unconstrained matrix, which is
+    /// analysed once per mesh, and a linear step matrix whose prescribed
+    /// set differs from the last factorized one (same h and κ) by at most
+    /// [`Self::max_update_rank`] dofs is solved as a low-rank (Schur
+    /// complement) update of that factorization instead of being
+    /// refactorized. Exact (rounding differences only); for constraint
+    /// sets that change often, such as contact rows in the KKT system.
+    /// Tangents of the nonlinear strain measures are masked but not
+    /// updated.
+    pub stable_structure: bool,
+    /// Largest number of changed prescribed dofs solved as an update of a
+    /// factorization ([`Self::stable_structure`]), ≥ 0 (0 = refactorize
+    /// every new set). Each changed dof costs one solve with the base
+    /// factorization, once per base. Default 96.
+    pub max_update_rank: usize,
+    /// The structure of the unconstrained model ([`Self::stable_structure`]).
+    full_pattern: Option<Arc<CondensedPattern>>,
+    /// The newest masked factorization per (h bits, κ), at most
+    /// [`MAX_BASES`].
+    bases: Vec<((u64, Kappa), Arc<MaskedBase>)>,
 }
+
+/// Masked base factorizations kept (one per step size and κ in use).
+const MAX_BASES: usize = 3;
 
 impl Default for ImplicitSolver {
     fn default() -> Self {
@@ -321,6 +371,10 @@ impl Default for ImplicitSolver {
             newton_iterations: 0,
             tangent_iterations: 0,
             last_strain: None,
+            stable_structure: false,
+            max_update_rank: 96,
+            full_pattern: None,
+            bases: Vec::new(),
         }
     }
 }
@@ -351,6 +405,8 @@ impl ImplicitSolver {
         self.values = Vec::new();
         self.rotations = Vec::new();
         self.last_strain = None;
+        self.full_pattern = None;
+        self.bases.clear();
     }
 
     /// The condensed structure of `cons` (built and kept on first use), or
@@ -411,17 +467,87 @@ impl ImplicitSolver {
         kappa: Kappa,
         coefs: &[RegionCoef],
     ) -> Result<Arc<Factor>, LinalgError> {
-        let key = (h.to_bits(), kappa, cons.pattern_id());
+        let key = (h.to_bits(), kappa, self.cons_key(cons, model.n_dofs()));
         if let Some(f) = self.cache.get(&key) {
             return Ok(f);
+        }
+        if key.2 & MASKED_KEY_BIT != 0 {
+            if let Some(f) = self.masked_update(model, cons, (key.0, kappa)) {
+                let f = Arc::new(f);
+                self.cache.insert(key, f.clone(), self.cache_bytes);
+                return Ok(f);
+            }
         }
         let id = SMatrix::<f64, D, D>::identity();
         let f = Arc::new(self.build_factor(model, cons, h, |_, el, push| {
             let (lam, mu) = model.lame[el.region];
             el.add_tangent(&id, lam, mu, coefs[el.region].e_eff, None, push);
         })?);
+        if let Factor::Masked { f: m, .. } = &*f {
+            self.set_base((key.0, kappa), m.base().clone());
+        }
         self.cache.insert(key, f.clone(), self.cache_bytes);
         Ok(f)
+    }
+
+    /// The cache key of `cons`: its pattern id, or under
+    /// [`Self::stable_structure`] with single-dof rows a key of the rows
+    /// themselves (the same rows rebuilt keep their factorization).
+    fn cons_key(&self, cons: &ConstraintSet, n_dofs: usize) -> u64 {
+        if self.stable_structure {
+            if let Some(p) = Prescribed::of(cons, n_dofs) {
+                return p.key();
+            }
+        }
+        cons.pattern_id()
+    }
+
+    /// `cons` as an update of the newest masked factorization of (h, κ),
+    /// if it differs by at most [`Self::max_update_rank`] dofs.
+    fn masked_update<const D: usize>(
+        &mut self,
+        model: &FeModel<D>,
+        cons: &ConstraintSet,
+        hk: (u64, Kappa),
+    ) -> Option<Factor> {
+        let base = self.bases.iter().find(|b| b.0 == hk)?.1.clone();
+        if !base.matches(model) {
+            return None;
+        }
+        let rows = Prescribed::of(cons, model.n_dofs())?;
+        let f = MaskedFactor::update(&base, rows, self.max_update_rank)?;
+        Some(Factor::Masked { f, owns_base: false })
+    }
+
+    /// Makes `base` the newest masked factorization of (h, κ), dropping the
+    /// cached factors of the one it replaces.
+    fn set_base(&mut self, hk: (u64, Kappa), base: Arc<MaskedBase>) {
+        if let Some(i) = self.bases.iter().position(|b| b.0 == hk) {
+            let (_, old) = self.bases.remove(i);
+            if !Arc::ptr_eq(&old, &base) {
+                self.cache.remove_base(&old);
+            }
+        }
+        self.bases.push((hk, base));
+        if self.bases.len() > MAX_BASES {
+            let (_, old) = self.bases.remove(0);
+            self.cache.remove_base(&old);
+        }
+    }
+
+    /// The structure of the unconstrained model, built on first use.
+    fn full_pattern<const D: usize>(
+        &mut self,
+        model: &FeModel<D>,
+    ) -> Result<Option<Arc<CondensedPattern>>, LinalgError> {
+        let unconstrained = ConstraintSet::new();
+        if let Some(p) = &self.full_pattern {
+            if p.n == model.n_dofs() && p.n_elements == model.elements.len() {
+                return Ok(Some(p.clone()));
+            }
+        }
+        self.full_pattern = CondensedPattern::new(model, &unconstrained)?.map(Arc::new);
+        Ok(self.full_pattern.clone())
     }
 
     /// Assembles and factorizes M/h² + Σ_e K_e, with `element(el, push)`
@@ -439,6 +565,24 @@ impl ImplicitSolver {
     ) -> Result<Factor, LinalgError> {
         self.factorizations += 1;
         let inv_h2 = 1.0 / (h * h);
+        if self.stable_structure {
+            if let Some(rows) = Prescribed::of(cons, model.n_dofs()) {
+                if let Some(p) = self.full_pattern(model)? {
+                    let mut vals = std::mem::take(&mut self.values);
+                    p.assemble(model, inv_h2, &mut vals, |e, el, sc| {
+                        element(e, el, &mut |r, c, v| sc.push(r, c, v))
+                    });
+                    let base = MaskedBase::factor(&p, &vals, &rows)?;
+                    self.values = vals;
+                    if let Some(base) = base {
+                        return Ok(Factor::Masked {
+                            f: MaskedFactor::of_base(Arc::new(base), rows),
+                            owns_base: true,
+                        });
+                    }
+                }
+            }
+        }
         if let Some(p) = self.pattern(model, cons)? {
             let mut vals = std::mem::take(&mut self.values);
             p.assemble(model, inv_h2, &mut vals, |e, el, sc| {
@@ -632,7 +776,7 @@ impl ImplicitSolver {
         let mut u = vec![0.0; n];
         let mut rhs = vec![0.0; n + m];
         let mut multipliers = vec![0.0; m];
-        let key: FactorKey = (h.to_bits(), state.kappa, cons.pattern_id());
+        let key: FactorKey = (h.to_bits(), state.kappa, self.cons_key(cons, model.n_dofs()));
         // the tangent in use: a kept one of this key (modified Newton), else
         // the chord iterations come first
         let mut tangent: Option<Arc<Factor>> = match &self.tangent {

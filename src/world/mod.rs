@@ -381,13 +381,19 @@ where
     /// state per contact dof, which is fast for tens of contacts; with
     /// hundreds (a 3D object resting on a table) the KKT system, which
     /// refactors only when the contact set changes, is faster and far
-    /// smaller.
+    /// smaller. With the KKT system the implicit solver keeps one symbolic
+    /// structure for every contact set and solves a set a few contact dofs
+    /// away from the last factorized one as a low-rank update of it
+    /// ([`ImplicitSolver::stable_structure`]).
     pub fn set_superposition(&mut self, on: bool) {
         if on {
             self.choose_solution();
         } else {
             self.superpose = None;
             self.cons_valid = false;
+        }
+        if let Integrator::Implicit(s) = &mut self.integrator {
+            s.stable_structure = !on;
         }
     }
 

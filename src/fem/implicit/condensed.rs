@@ -50,29 +50,29 @@ pub(crate) struct CondensedPattern {
     pub n: usize,
     pub n_elements: usize,
     /// Free index of each dof (`usize::MAX` for prescribed dofs).
-    free: Vec<usize>,
+    pub(super) free: Vec<usize>,
     /// Constraint row of each prescribed dof (`usize::MAX` for free dofs).
-    row_of: Vec<usize>,
+    pub(super) row_of: Vec<usize>,
     /// Coefficient c_r of each row.
-    coef: Vec<f64>,
+    pub(super) coef: Vec<f64>,
     /// Number of free dofs.
-    nf: usize,
+    pub(super) nf: usize,
     /// Lower triangle of K_ff, compressed columns.
-    col_ptr: Vec<usize>,
-    row_idx: Vec<usize>,
+    pub(super) col_ptr: Vec<usize>,
+    pub(super) row_idx: Vec<usize>,
     /// Coupling entries, compressed rows over all dofs: for a free row the
     /// entries in prescribed columns, for a prescribed row all entries.
-    cpl_ptr: Vec<usize>,
-    cpl_col: Vec<usize>,
+    pub(super) cpl_ptr: Vec<usize>,
+    pub(super) cpl_col: Vec<usize>,
     /// Value slot of each element-matrix entry, `per_element` per element in
     /// the order of [`ElementData::add_tangent`] (a, b, i, j): slots below
     /// `nnz_ff` are K_ff entries, the rest coupling entries.
-    elem_map: Vec<u32>,
-    per_element: usize,
+    pub(super) elem_map: Vec<u32>,
+    pub(super) per_element: usize,
     /// (slot, mass value) of every mass-matrix entry.
-    mass_map: Vec<(u32, f64)>,
+    pub(super) mass_map: Vec<(u32, f64)>,
     /// Symbolic Cholesky analysis of K_ff.
-    symbolic: SymbolicCholesky<usize>,
+    pub(super) symbolic: SymbolicCholesky<usize>,
 }
 
 impl CondensedPattern {
@@ -243,7 +243,7 @@ impl CondensedPattern {
             && self.n_elements == model.elements.len()
     }
 
-    fn nnz_ff(&self) -> usize {
+    pub(super) fn nnz_ff(&self) -> usize {
         self.row_idx.len()
     }
 
@@ -285,6 +285,17 @@ impl CondensedPattern {
     /// definite.
     pub fn factor(self: &Arc<Self>, vals: &[f64]) -> Result<Option<CondensedFactor>, LinalgError> {
         let nnz_ff = self.nnz_ff();
+        Ok(self.numeric_llt(&vals[..nnz_ff])?.map(|l| CondensedFactor {
+            pattern: self.clone(),
+            l,
+            cpl: vals[nnz_ff..].to_vec(),
+        }))
+    }
+
+    /// Numeric Cholesky factor of the K_ff values `vals_ff` (lower
+    /// triangle, this pattern's slots) with the shared symbolic analysis;
+    /// `Ok(None)` if not positive definite.
+    pub(super) fn numeric_llt(&self, vals_ff: &[f64]) -> Result<Option<Vec<f64>>, LinalgError> {
         let a = SparseColMatRef::new(
             SymbolicSparseColMatRef::new_checked(
                 self.nf,
@@ -293,7 +304,7 @@ impl CondensedPattern {
                 None,
                 &self.row_idx,
             ),
-            &vals[..nnz_ff],
+            vals_ff,
         );
         let mut l = vec![0.0; self.symbolic.len_val()];
         let mut mem = MemBuffer::try_new(
@@ -313,11 +324,19 @@ impl CondensedPattern {
                 Default::default(),
             )
             .is_ok();
-        Ok(ok.then(|| CondensedFactor {
-            pattern: self.clone(),
-            l,
-            cpl: vals[nnz_ff..].to_vec(),
-        }))
+        Ok(ok.then_some(l))
+    }
+
+    /// Solves K_ff x = r in place with the numeric factor `l` of
+    /// [`Self::numeric_llt`].
+    pub(super) fn llt_solve(&self, l: &[f64], r: &mut [f64]) {
+        let mut mem = MemBuffer::new(self.symbolic.solve_in_place_scratch::<f64>(1, Par::Seq));
+        LltRef::new(&self.symbolic, l).solve_in_place_with_conj(
+            Conj::No,
+            faer::ColMut::from_slice_mut(r).as_mat_mut(),
+            Par::Seq,
+            MemStack::new(&mut mem),
+        );
     }
 }
 
@@ -380,13 +399,7 @@ impl CondensedFactor {
             }
             rf[fd] = sum;
         }
-        let mut mem = MemBuffer::new(p.symbolic.solve_in_place_scratch::<f64>(1, Par::Seq));
-        LltRef::new(&p.symbolic, &self.l).solve_in_place_with_conj(
-            Conj::No,
-            faer::ColMut::from_slice_mut(&mut rf).as_mat_mut(),
-            Par::Seq,
-            MemStack::new(&mut mem),
-        );
+        p.llt_solve(&self.l, &mut rf);
         for d in 0..n {
             if p.free[d] != usize::MAX {
                 x[d] = rf[p.free[d]];

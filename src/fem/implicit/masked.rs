@@ -1,0 +1,366 @@
+//! One symbolic structure for every set of prescribed dofs, and low-rank
+//! updates of a factorization when that set changes (the contact rows of
+//! a 3D object going into the KKT system).
+//!
+//! **Masking.** With the prescribed dofs P (rows c_r u_d = b_r), the
+//! condensed system K_ff x_f = f_f − K_fp x_p of [`super::condensed`] is
+//! the same as the full-size system
+//!
+//!   K̃ x = f̃,  K̃ = K with the rows and columns of P replaced by the
+//!   identity,  f̃_f = f_f − K_fp x_p,  f̃_p = x_p,
+//!
+//! whose sparsity is that of K whatever P is. So the structure of K (value
+//! slots, scatter maps, AMD ordering and symbolic Cholesky) is computed
+//! once per mesh ([`CondensedPattern`] of the unconstrained model) and a
+//! new P costs one numeric factorization. The reaction at a prescribed dof
+//! is f_d − (K x)_d (the multiplier y_r = that / c_r).
+//!
+//! **Updates.** Let a factorized base have the prescribed set P₀ and the
+//! step need P₁ = P₀ ∪ A ∖ R (A: dofs to prescribe, R: dofs to free). With
+//! x⁰ the base solution (targets of P₀ ∩ P₁ as given, 0 on R), the P₁
+//! solution is x = x⁰ + Σ_{a∈A} μ_a z_a + Σ_{r∈R} g_r w_r, z_a the base
+//! response to a unit force on a, w_r the base response to a unit
+//! displacement of r, where μ (the force that holds a at its target) and
+//! g (the displacement at which r carries no reaction) solve the k × k
+//! system (k = |A| + |R|)
+//!
+//!   x⁰_a + Σ_j s_j v_j[a] = x_a (a ∈ A),  ρ⁰_r + Σ_j s_j ρ_j[r] = 0 (r ∈ R),
+//!
+//! s = (μ, g), v_j = z_a or w_r, ρ the reactions at P₀. This is the Schur
+//! complement of the changed rows: exact, it differs from a refactorization
+//! by rounding only. The reaction at a ∈ A is −μ_a. A response costs one
+//! solve with the base factor and is kept with the base, so a contact that
+//! comes and goes costs nothing the second time; a set more than
+//! `max_rank` dofs away from the base is factorized as a new base.
+
+#![allow(clippy::needless_range_loop)]
+
+use super::condensed::CondensedPattern;
+use super::super::model::FeModel;
+use crate::fem::ConstraintSet;
+use crate::linalg::LinalgError;
+use nalgebra::{DMatrix, DVector};
+use std::collections::HashMap;
+use std::sync::{Arc, Mutex};
+
+/// The prescribed dofs of a constraint set whose rows are each one distinct
+/// dof, with the row of each.
+pub(crate) struct Prescribed {
+    /// Constraint row of each dof (`usize::MAX` = free).
+    row_of: Vec<usize>,
+    /// Coefficient c_r of each row.
+    coef: Vec<f64>,
+}
+
+impl Prescribed {
+    /// None if some row is not a single distinct dof with c ≠ 0.
+    pub fn of(cons: &ConstraintSet, n: usize) -> Option<Self> {
+        let mut row_of = vec![usize::MAX; n];
+        for (r, row) in cons.rows.iter().enumerate() {
+            let &[(d, c)] = row.terms.as_slice() else {
+                return None;
+            };
+            if c == 0.0 || d >= n || row_of[d] != usize::MAX {
+                return None;
+            }
+            row_of[d] = r;
+        }
+        Some(Self {
+            row_of,
+            coef: cons.rows.iter().map(|r| r.terms[0].1).collect(),
+        })
+    }
+
+    fn is_prescribed(&self, d: usize) -> bool {
+        self.row_of[d] != usize::MAX
+    }
+
+    /// A cache key of the rows (dof, row and coefficient of each), with
+    /// the top bit set so that it never equals a constraint pattern id.
+    pub fn key(&self) -> u64 {
+        use std::hash::{Hash, Hasher};
+        let mut h = std::collections::hash_map::DefaultHasher::new();
+        for (d, &r) in self.row_of.iter().enumerate() {
+            if r != usize::MAX {
+                (d, r, self.coef[r].to_bits()).hash(&mut h);
+            }
+        }
+        h.finish() | MASKED_KEY_BIT
+    }
+}
+
+/// Set in every [`Prescribed::key`].
+pub(crate) const MASKED_KEY_BIT: u64 = 1 << 63;
+
+/// Most responses kept per base.
+const MAX_RESPONSES: usize = 512;
+
+/// Base response of one changed dof: the displacement (n) and the
+/// reactions at the base's prescribed dofs (n, 0 elsewhere).
+struct Response {
+    x: Vec<f64>,
+    reaction: Vec<f64>,
+}
+
+/// A numeric factorization of K̃ for one prescribed set P₀ (module docs).
+pub(crate) struct MaskedBase {
+    pattern: Arc<CondensedPattern>,
+    /// P₀ membership per dof.
+    prescribed: Vec<bool>,
+    /// Numeric Cholesky factor of K̃.
+    l: Vec<f64>,
+    /// Unmasked values of K (lower triangle, the pattern's slots).
+    k: Vec<f64>,
+    /// Responses by dof (a force on a free dof of P₀, a unit
+    /// displacement of a prescribed one).
+    responses: Mutex<HashMap<usize, Arc<Response>>>,
+}
+
+impl MaskedBase {
+    /// Factorizes the assembled unmasked values `vals` of the unconstrained
+    /// `pattern` with the dofs `prescribed` masked; `Ok(None)` if K_ff is
+    /// not positive definite.
+    pub fn factor(
+        pattern: &Arc<CondensedPattern>,
+        vals: &[f64],
+        prescribed: &Prescribed,
+    ) -> Result<Option<Self>, LinalgError> {
+        let n = pattern.n;
+        let mask: Vec<bool> = (0..n).map(|d| prescribed.is_prescribed(d)).collect();
+        let mut masked = vals[..pattern.nnz_ff()].to_vec();
+        for j in 0..n {
+            for s in pattern.col_ptr[j]..pattern.col_ptr[j + 1] {
+                let i = pattern.row_idx[s];
+                if mask[i] || mask[j] {
+                    masked[s] = if i == j { 1.0 } else { 0.0 };
+                }
+            }
+        }
+        Ok(pattern.numeric_llt(&masked)?.map(|l| Self {
+            pattern: pattern.clone(),
+            prescribed: mask,
+            l,
+            k: vals[..pattern.nnz_ff()].to_vec(),
+            responses: Mutex::new(HashMap::new()),
+        }))
+    }
+
+    /// Heap bytes of the factor and the kept responses.
+    pub fn bytes(&self) -> usize {
+        let nr = self.responses.lock().map_or(0, |r| r.len());
+        8 * (self.l.len() + self.k.len() + 2 * nr * self.pattern.n)
+    }
+
+    /// y = K x (the unmasked symmetric K from its lower triangle).
+    fn k_mul(&self, x: &[f64], y: &mut [f64]) {
+        let p = &*self.pattern;
+        y.iter_mut().for_each(|v| *v = 0.0);
+        for j in 0..p.n {
+            let xj = x[j];
+            let mut acc = 0.0;
+            for s in p.col_ptr[j]..p.col_ptr[j + 1] {
+                let i = p.row_idx[s];
+                let v = self.k[s];
+                y[i] += v * xj;
+                if i != j {
+                    acc += v * x[i];
+                }
+            }
+            y[j] += acc;
+        }
+    }
+
+    /// Solves with P₀: `f` the loads (n), `xp` the displacements of the
+    /// prescribed dofs (read at P₀ only). Returns x (n) and the reactions
+    /// f_d − (K x)_d at P₀ (0 elsewhere).
+    fn solve_dofs(&self, f: &[f64], xp: &[f64]) -> (Vec<f64>, Vec<f64>) {
+        let n = self.pattern.n;
+        let mut x = vec![0.0; n];
+        for d in 0..n {
+            if self.prescribed[d] {
+                x[d] = xp[d];
+            }
+        }
+        let mut kx = vec![0.0; n];
+        self.k_mul(&x, &mut kx);
+        let mut r: Vec<f64> = (0..n)
+            .map(|d| if self.prescribed[d] { x[d] } else { f[d] - kx[d] })
+            .collect();
+        self.pattern.llt_solve(&self.l, &mut r);
+        for d in 0..n {
+            if !self.prescribed[d] {
+                x[d] = r[d];
+            }
+        }
+        self.k_mul(&x, &mut kx);
+        let reaction = (0..n)
+            .map(|d| if self.prescribed[d] { f[d] - kx[d] } else { 0.0 })
+            .collect();
+        (x, reaction)
+    }
+
+    /// The response of changed dof `d` (kept for later updates).
+    fn response(&self, d: usize) -> Arc<Response> {
+        if let Some(r) = self.responses.lock().ok().and_then(|m| m.get(&d).cloned()) {
+            return r;
+        }
+        // bound the kept responses: a base far from the sets in use is
+        // replaced soon anyway
+        if let Ok(mut m) = self.responses.lock() {
+            if m.len() >= MAX_RESPONSES {
+                m.clear();
+            }
+        }
+        let n = self.pattern.n;
+        let mut unit = vec![0.0; n];
+        unit[d] = 1.0;
+        let zero = vec![0.0; n];
+        let (x, reaction) = if self.prescribed[d] {
+            self.solve_dofs(&zero, &unit)
+        } else {
+            self.solve_dofs(&unit, &zero)
+        };
+        let r = Arc::new(Response { x, reaction });
+        if let Ok(mut m) = self.responses.lock() {
+            m.insert(d, r.clone());
+        }
+        r
+    }
+
+    /// Dofs by which `p` differs from P₀ (ascending), or None if more than
+    /// `max_rank`.
+    fn changed(&self, p: &Prescribed, max_rank: usize) -> Option<Vec<usize>> {
+        let mut out = Vec::new();
+        for d in 0..self.pattern.n {
+            if self.prescribed[d] != p.is_prescribed(d) {
+                if out.len() == max_rank {
+                    return None;
+                }
+                out.push(d);
+            }
+        }
+        Some(out)
+    }
+
+    /// True if this base was factorized for `model`'s structure.
+    pub fn matches<const D: usize>(&self, model: &FeModel<D>) -> bool {
+        self.pattern.n == model.n_dofs() && self.pattern.n_elements == model.elements.len()
+    }
+}
+
+/// The step matrix for one constraint set: a [`MaskedBase`] and, when its
+/// prescribed set differs from the base's, the Schur complement of the
+/// changed dofs (module docs).
+pub(crate) struct MaskedFactor {
+    base: Arc<MaskedBase>,
+    rows: Prescribed,
+    /// Changed dofs and their responses.
+    changed: Vec<usize>,
+    responses: Vec<Arc<Response>>,
+    /// LU of the k × k system.
+    schur: Option<nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn>>,
+}
+
+impl MaskedFactor {
+    /// The factor of `rows` on `base`, or None if more than `max_rank` dofs
+    /// differ (or the update system is singular).
+    pub fn update(base: &Arc<MaskedBase>, rows: Prescribed, max_rank: usize) -> Option<Self> {
+        let changed = base.changed(&rows, max_rank)?;
+        let responses: Vec<Arc<Response>> = changed.iter().map(|&d| base.response(d)).collect();
+        let k = changed.len();
+        let schur = if k == 0 {
+            None
+        } else {
+            let m = DMatrix::from_fn(k, k, |i, j| {
+                let d = changed[i];
+                if base.prescribed[d] {
+                    responses[j].reaction[d]
+                } else {
+                    responses[j].x[d]
+                }
+            });
+            let lu = m.lu();
+            if !lu.is_invertible() {
+                return None;
+            }
+            Some(lu)
+        };
+        Some(Self {
+            base: base.clone(),
+            rows,
+            changed,
+            responses,
+            schur,
+        })
+    }
+
+    /// A factor on `base` with no change (its own prescribed set).
+    pub fn of_base(base: Arc<MaskedBase>, rows: Prescribed) -> Self {
+        Self {
+            base,
+            rows,
+            changed: Vec::new(),
+            responses: Vec::new(),
+            schur: None,
+        }
+    }
+
+    pub fn base(&self) -> &Arc<MaskedBase> {
+        &self.base
+    }
+
+    /// Heap bytes of its own (the base excluded).
+    pub fn bytes(&self) -> usize {
+        8 * (self.rows.row_of.len() + self.rows.coef.len() + self.changed.len().pow(2))
+    }
+
+    /// Solves the KKT system in place: on input `b = [f; g]` (n + m), on
+    /// output `[Δu; y]` with K Δu + Aᵀ y = f, A Δu = g.
+    pub fn solve_in_place(&self, b: &mut [f64]) {
+        let n = self.base.pattern.n;
+        let rows = &self.rows;
+        let mut xp = vec![0.0; n];
+        for d in 0..n {
+            let r = rows.row_of[d];
+            if r != usize::MAX {
+                xp[d] = b[n + r] / rows.coef[r];
+            }
+        }
+        let (mut x, mut reaction) = self.base.solve_dofs(&b[..n], &xp);
+        if let Some(lu) = &self.schur {
+            let k = self.changed.len();
+            let rhs = DVector::from_fn(k, |i, _| {
+                let d = self.changed[i];
+                if self.base.prescribed[d] {
+                    -reaction[d]
+                } else {
+                    xp[d] - x[d]
+                }
+            });
+            let s = lu.solve(&rhs).expect("invertible (checked at creation)");
+            for (j, resp) in self.responses.iter().enumerate() {
+                let sj = s[j];
+                for d in 0..n {
+                    x[d] += sj * resp.x[d];
+                    reaction[d] += sj * resp.reaction[d];
+                }
+            }
+            for (i, &d) in self.changed.iter().enumerate() {
+                if self.base.prescribed[d] {
+                    // freed: exactly at its solved displacement, no reaction
+                    reaction[d] = 0.0;
+                } else {
+                    x[d] = xp[d];
+                    reaction[d] = -s[i];
+                }
+            }
+        }
+        for d in 0..n {
+            let r = rows.row_of[d];
+            if r != usize::MAX {
+                b[n + r] = reaction[d] / rows.coef[r];
+            }
+        }
+        b[..n].copy_from_slice(&x);
+    }
+}
