@@ -330,10 +330,16 @@ impl CondensedPattern {
     /// Solves K_ff x = r in place with the numeric factor `l` of
     /// [`Self::numeric_llt`].
     pub(super) fn llt_solve(&self, l: &[f64], r: &mut [f64]) {
-        let mut mem = MemBuffer::new(self.symbolic.solve_in_place_scratch::<f64>(1, Par::Seq));
+        self.llt_solve_many(l, r, 1);
+    }
+
+    /// Solves K_ff X = R in place for `k` right-hand sides (R column-major,
+    /// `nf` × `k`): one blocked pass, far cheaper than `k` single solves.
+    pub(super) fn llt_solve_many(&self, l: &[f64], r: &mut [f64], k: usize) {
+        let mut mem = MemBuffer::new(self.symbolic.solve_in_place_scratch::<f64>(k, Par::Seq));
         LltRef::new(&self.symbolic, l).solve_in_place_with_conj(
             Conj::No,
-            faer::ColMut::from_slice_mut(r).as_mat_mut(),
+            faer::MatMut::from_column_major_slice_mut(r, self.nf, k),
             Par::Seq,
             MemStack::new(&mut mem),
         );

@@ -109,8 +109,9 @@ pub(crate) struct MaskedBase {
     prescribed: Vec<bool>,
     /// Numeric Cholesky factor of K̃.
     l: Vec<f64>,
-    /// Unmasked values of K (lower triangle, the pattern's slots).
-    k: Vec<f64>,
+    /// The columns of the unmasked K (both triangles) at the P₀ dofs:
+    /// (dof, rows, values); the only part of K a solve needs.
+    k_cols: Vec<(usize, Vec<usize>, Vec<f64>)>,
     /// Responses by dof (a force on a free dof of P₀, a unit
     /// displacement of a prescribed one).
     responses: Mutex<HashMap<usize, Arc<Response>>>,
@@ -136,11 +137,37 @@ impl MaskedBase {
                 }
             }
         }
-        Ok(pattern.numeric_llt(&masked)?.map(|l| Self {
+        let Some(l) = pattern.numeric_llt(&masked)? else {
+            return Ok(None);
+        };
+        let mut slot = vec![usize::MAX; n];
+        let mut k_cols = Vec::new();
+        for d in 0..n {
+            if mask[d] {
+                slot[d] = k_cols.len();
+                k_cols.push((d, Vec::new(), Vec::new()));
+            }
+        }
+        for j in 0..n {
+            for s in pattern.col_ptr[j]..pattern.col_ptr[j + 1] {
+                let (i, v) = (pattern.row_idx[s], vals[s]);
+                if mask[j] {
+                    let c = &mut k_cols[slot[j]];
+                    c.1.push(i);
+                    c.2.push(v);
+                }
+                if mask[i] && i != j {
+                    let c = &mut k_cols[slot[i]];
+                    c.1.push(j);
+                    c.2.push(v);
+                }
+            }
+        }
+        Ok(Some(Self {
             pattern: pattern.clone(),
             prescribed: mask,
             l,
-            k: vals[..pattern.nnz_ff()].to_vec(),
+            k_cols,
             responses: Mutex::new(HashMap::new()),
         }))
     }
@@ -148,83 +175,87 @@ impl MaskedBase {
     /// Heap bytes of the factor and the kept responses.
     pub fn bytes(&self) -> usize {
         let nr = self.responses.lock().map_or(0, |r| r.len());
-        8 * (self.l.len() + self.k.len() + 2 * nr * self.pattern.n)
+        let nk: usize = self.k_cols.iter().map(|c| c.1.len()).sum();
+        8 * (self.l.len() + 2 * nk + 2 * nr * self.pattern.n)
     }
 
-    /// y = K x (the unmasked symmetric K from its lower triangle).
-    fn k_mul(&self, x: &[f64], y: &mut [f64]) {
-        let p = &*self.pattern;
-        y.iter_mut().for_each(|v| *v = 0.0);
-        for j in 0..p.n {
-            let xj = x[j];
-            let mut acc = 0.0;
-            for s in p.col_ptr[j]..p.col_ptr[j + 1] {
-                let i = p.row_idx[s];
-                let v = self.k[s];
-                y[i] += v * xj;
-                if i != j {
-                    acc += v * x[i];
+    /// The masked right-hand side f̃ (f_f − K_fp x_p, x_p) for loads `f`
+    /// and prescribed displacements `xp` (read at P₀).
+    fn masked_rhs(&self, f: &[f64], xp: &[f64], r: &mut [f64]) {
+        r.copy_from_slice(f);
+        for (d, rows, vals) in &self.k_cols {
+            let x = xp[*d];
+            if x != 0.0 {
+                for (&i, &v) in rows.iter().zip(vals) {
+                    r[i] -= v * x;
                 }
             }
-            y[j] += acc;
         }
+        for (d, _, _) in &self.k_cols {
+            r[*d] = xp[*d];
+        }
+    }
+
+    /// The reactions f_d − (K x)_d at P₀ (0 elsewhere).
+    fn reactions(&self, f: &[f64], x: &[f64]) -> Vec<f64> {
+        let mut reaction = vec![0.0; self.pattern.n];
+        for (d, rows, vals) in &self.k_cols {
+            let kx: f64 = rows.iter().zip(vals).map(|(&i, &v)| v * x[i]).sum();
+            reaction[*d] = f[*d] - kx;
+        }
+        reaction
     }
 
     /// Solves with P₀: `f` the loads (n), `xp` the displacements of the
     /// prescribed dofs (read at P₀ only). Returns x (n) and the reactions
     /// f_d − (K x)_d at P₀ (0 elsewhere).
     fn solve_dofs(&self, f: &[f64], xp: &[f64]) -> (Vec<f64>, Vec<f64>) {
-        let n = self.pattern.n;
-        let mut x = vec![0.0; n];
-        for d in 0..n {
-            if self.prescribed[d] {
-                x[d] = xp[d];
-            }
-        }
-        let mut kx = vec![0.0; n];
-        self.k_mul(&x, &mut kx);
-        let mut r: Vec<f64> = (0..n)
-            .map(|d| if self.prescribed[d] { x[d] } else { f[d] - kx[d] })
-            .collect();
-        self.pattern.llt_solve(&self.l, &mut r);
-        for d in 0..n {
-            if !self.prescribed[d] {
-                x[d] = r[d];
-            }
-        }
-        self.k_mul(&x, &mut kx);
-        let reaction = (0..n)
-            .map(|d| if self.prescribed[d] { f[d] - kx[d] } else { 0.0 })
-            .collect();
+        let mut x = vec![0.0; self.pattern.n];
+        self.masked_rhs(f, xp, &mut x);
+        self.pattern.llt_solve(&self.l, &mut x);
+        let reaction = self.reactions(f, &x);
         (x, reaction)
     }
 
-    /// The response of changed dof `d` (kept for later updates).
-    fn response(&self, d: usize) -> Arc<Response> {
-        if let Some(r) = self.responses.lock().ok().and_then(|m| m.get(&d).cloned()) {
-            return r;
-        }
+    /// The responses of the changed dofs `ds`, the missing ones computed
+    /// in one blocked solve and kept.
+    fn responses(&self, ds: &[usize]) -> Vec<Arc<Response>> {
+        let n = self.pattern.n;
+        let mut map = match self.responses.lock() {
+            Ok(m) => m,
+            Err(p) => p.into_inner(),
+        };
+        let missing: Vec<usize> = ds.iter().copied().filter(|d| !map.contains_key(d)).collect();
         // bound the kept responses: a base far from the sets in use is
         // replaced soon anyway
-        if let Ok(mut m) = self.responses.lock() {
-            if m.len() >= MAX_RESPONSES {
-                m.clear();
+        if map.len() + missing.len() > MAX_RESPONSES {
+            map.retain(|d, _| ds.contains(d));
+        }
+        if !missing.is_empty() {
+            let k = missing.len();
+            let zero = vec![0.0; n];
+            let mut unit = vec![0.0; n];
+            let mut block = vec![0.0; n * k];
+            for (j, &d) in missing.iter().enumerate() {
+                unit[d] = 1.0;
+                let col = &mut block[j * n..(j + 1) * n];
+                if self.prescribed[d] {
+                    self.masked_rhs(&zero, &unit, col);
+                } else {
+                    self.masked_rhs(&unit, &zero, col);
+                }
+                unit[d] = 0.0;
+            }
+            self.pattern.llt_solve_many(&self.l, &mut block, k);
+            for (j, &d) in missing.iter().enumerate() {
+                let x = block[j * n..(j + 1) * n].to_vec();
+                unit[d] = if self.prescribed[d] { 0.0 } else { 1.0 };
+                let reaction = self.reactions(&unit, &x);
+                unit[d] = 0.0;
+                map.insert(d, Arc::new(Response { x, reaction }));
             }
         }
-        let n = self.pattern.n;
-        let mut unit = vec![0.0; n];
-        unit[d] = 1.0;
-        let zero = vec![0.0; n];
-        let (x, reaction) = if self.prescribed[d] {
-            self.solve_dofs(&zero, &unit)
-        } else {
-            self.solve_dofs(&unit, &zero)
-        };
-        let r = Arc::new(Response { x, reaction });
-        if let Ok(mut m) = self.responses.lock() {
-            m.insert(d, r.clone());
-        }
-        r
+        ds.iter().map(|d| map[d].clone()).collect()
     }
 
     /// Dofs by which `p` differs from P₀ (ascending), or None if more than
@@ -266,7 +297,7 @@ impl MaskedFactor {
     /// differ (or the update system is singular).
     pub fn update(base: &Arc<MaskedBase>, rows: Prescribed, max_rank: usize) -> Option<Self> {
         let changed = base.changed(&rows, max_rank)?;
-        let responses: Vec<Arc<Response>> = changed.iter().map(|&d| base.response(d)).collect();
+        let responses = base.responses(&changed);
         let k = changed.len();
         let schur = if k == 0 {
             None
@@ -340,9 +371,11 @@ impl MaskedFactor {
             let s = lu.solve(&rhs).expect("invertible (checked at creation)");
             for (j, resp) in self.responses.iter().enumerate() {
                 let sj = s[j];
-                for d in 0..n {
-                    x[d] += sj * resp.x[d];
-                    reaction[d] += sj * resp.reaction[d];
+                for (xd, rd) in x.iter_mut().zip(&resp.x) {
+                    *xd += sj * rd;
+                }
+                for (d, _, _) in &self.base.k_cols {
+                    reaction[*d] += sj * resp.reaction[*d];
                 }
             }
             for (i, &d) in self.changed.iter().enumerate() {
