@@ -17,11 +17,12 @@
 //!
 //! **Updates.** Let a factorized base have the prescribed set P₀ and the
 //! step need P₁ = P₀ ∪ A ∖ R (A: dofs to prescribe, R: dofs to free). With
-//! x⁰ the base solution (targets of P₀ ∩ P₁ as given, 0 on R), the P₁
-//! solution is x = x⁰ + Σ_{a∈A} μ_a z_a + Σ_{r∈R} g_r w_r, z_a the base
-//! response to a unit force on a, w_r the base response to a unit
+//! x⁰ the base solution (targets of P₀ ∩ P₁ as given, any values on R),
+//! the P₁ solution is x = x⁰ + Σ_{a∈A} μ_a z_a + Σ_{r∈R} g_r w_r, z_a
+//! the base response to a unit force on a, w_r the base response to a unit
 //! displacement of r, where μ (the force that holds a at its target) and
-//! g (the displacement at which r carries no reaction) solve the k × k
+//! g (the displacement added at r so that it carries no reaction) solve the
+//! k × k
 //! system (k = |A| + |R|)
 //!
 //!   x⁰_a + Σ_j s_j v_j[a] = x_a (a ∈ A),  ρ⁰_r + Σ_j s_j ρ_j[r] = 0 (r ∈ R),
@@ -31,7 +32,10 @@
 //! by rounding only. The reaction at a ∈ A is −μ_a. A response costs one
 //! solve with the base factor and is kept with the base, so a contact that
 //! comes and goes costs nothing the second time; a set more than
-//! `max_rank` dofs away from the base is factorized as a new base.
+//! `max_rank` dofs away from the base is factorized as a new base. The
+//! passes of one step (the same loads and kept targets, contacts found or
+//! lost) share one base solve x⁰: the base keeps its last solve, and the
+//! freed dofs take their values from it.
 
 #![allow(clippy::needless_range_loop)]
 
@@ -115,6 +119,10 @@ pub(crate) struct MaskedBase {
     /// Responses by dof (a force on a free dof of P₀, a unit
     /// displacement of a prescribed one).
     responses: Mutex<HashMap<usize, Arc<Response>>>,
+    /// The last solve: (f, x_p at P₀ in `k_cols` order, x, reactions).
+    /// The passes of one step (contacts found, lost) solve with the same
+    /// loads and, on the dofs they keep, the same targets: they reuse it.
+    last: Mutex<Option<[Vec<f64>; 4]>>,
 }
 
 impl MaskedBase {
@@ -169,6 +177,7 @@ impl MaskedBase {
             l,
             k_cols,
             responses: Mutex::new(HashMap::new()),
+            last: Mutex::new(None),
         }))
     }
 
@@ -176,7 +185,7 @@ impl MaskedBase {
     pub fn bytes(&self) -> usize {
         let nr = self.responses.lock().map_or(0, |r| r.len());
         let nk: usize = self.k_cols.iter().map(|c| c.1.len()).sum();
-        8 * (self.l.len() + 2 * nk + 2 * nr * self.pattern.n)
+        8 * (self.l.len() + 2 * nk + (2 * nr + 4) * self.pattern.n)
     }
 
     /// The masked right-hand side f̃ (f_f − K_fp x_p, x_p) for loads `f`
@@ -210,11 +219,39 @@ impl MaskedBase {
     /// prescribed dofs (read at P₀ only). Returns x (n) and the reactions
     /// f_d − (K x)_d at P₀ (0 elsewhere).
     fn solve_dofs(&self, f: &[f64], xp: &[f64]) -> (Vec<f64>, Vec<f64>) {
+        let xp0: Vec<f64> = self.k_cols.iter().map(|c| xp[c.0]).collect();
+        let mut last = match self.last.lock() {
+            Ok(m) => m,
+            Err(p) => p.into_inner(),
+        };
+        if let Some([lf, lx, x, r]) = &*last {
+            if lf[..] == f[..] && *lx == xp0 {
+                return (x.clone(), r.clone());
+            }
+        }
         let mut x = vec![0.0; self.pattern.n];
         self.masked_rhs(f, xp, &mut x);
         self.pattern.llt_solve(&self.l, &mut x);
         let reaction = self.reactions(f, &x);
+        *last = Some([f.to_vec(), xp0, x.clone(), reaction.clone()]);
         (x, reaction)
+    }
+
+    /// Sets `xp` at the P₀ dofs that `rows` frees to the values of the
+    /// last solve (any value gives the same updated solution; these let the
+    /// last solve be reused).
+    fn fill_freed(&self, rows: &Prescribed, xp: &mut [f64]) {
+        let last = match self.last.lock() {
+            Ok(m) => m,
+            Err(p) => p.into_inner(),
+        };
+        if let Some([_, lx, _, _]) = &*last {
+            for (c, &v) in self.k_cols.iter().zip(lx) {
+                if !rows.is_prescribed(c.0) {
+                    xp[c.0] = v;
+                }
+            }
+        }
     }
 
     /// The responses of the changed dofs `ds`, the missing ones computed
@@ -356,6 +393,9 @@ impl MaskedFactor {
             if r != usize::MAX {
                 xp[d] = b[n + r] / rows.coef[r];
             }
+        }
+        if self.schur.is_some() {
+            self.base.fill_freed(rows, &mut xp);
         }
         let (mut x, mut reaction) = self.base.solve_dofs(&b[..n], &xp);
         if let Some(lu) = &self.schur {
