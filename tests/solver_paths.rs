@@ -356,7 +356,9 @@ fn stable_structure_with_updates_matches_condensed() {
     let top: Vec<usize> = m.mesh.node_set("top").to_vec();
     assert!(top.len() >= 12, "{} top nodes", top.len());
     // step i: the top nodes in contact (pressed down, held sideways)
-    let hs = [1e-3, 1e-3, 2e-3, 2e-3, 2e-3, 4e-3, 4e-3, 4e-3, 4e-3, 4e-3, 4e-3, 4e-3];
+    let hs = [
+        1e-3, 1e-3, 2e-3, 2e-3, 2e-3, 4e-3, 4e-3, 4e-3, 4e-3, 4e-3, 4e-3, 4e-3,
+    ];
     let touching = |i: usize| -> Vec<usize> {
         let k = (i + 1).min(top.len());
         let mut t: Vec<usize> = top[..k].to_vec();

@@ -140,10 +140,7 @@ enum Factor {
     /// low-rank update of another pattern's factorization
     /// ([`ImplicitSolver::stable_structure`]). `owns_base`: the factor was
     /// made with its base (its bytes count the base's).
-    Masked {
-        f: MaskedFactor,
-        owns_base: bool,
-    },
+    Masked { f: MaskedFactor, owns_base: bool },
 }
 
 impl Factor {
@@ -516,7 +513,10 @@ impl ImplicitSolver {
         }
         let rows = Prescribed::of(cons, model.n_dofs())?;
         let f = MaskedFactor::update(&base, rows, self.max_update_rank)?;
-        Some(Factor::Masked { f, owns_base: false })
+        Some(Factor::Masked {
+            f,
+            owns_base: false,
+        })
     }
 
     /// Makes `base` the newest masked factorization of (h, κ), dropping the
@@ -776,7 +776,11 @@ impl ImplicitSolver {
         let mut u = vec![0.0; n];
         let mut rhs = vec![0.0; n + m];
         let mut multipliers = vec![0.0; m];
-        let key: FactorKey = (h.to_bits(), state.kappa, self.cons_key(cons, model.n_dofs()));
+        let key: FactorKey = (
+            h.to_bits(),
+            state.kappa,
+            self.cons_key(cons, model.n_dofs()),
+        );
         // the tangent in use: a kept one of this key (modified Newton), else
         // the chord iterations come first
         let mut tangent: Option<Arc<Factor>> = match &self.tangent {

@@ -39,8 +39,8 @@
 
 #![allow(clippy::needless_range_loop)]
 
-use super::condensed::CondensedPattern;
 use super::super::model::FeModel;
+use super::condensed::CondensedPattern;
 use crate::fem::ConstraintSet;
 use crate::linalg::LinalgError;
 use nalgebra::{DMatrix, DVector};
@@ -262,7 +262,11 @@ impl MaskedBase {
             Ok(m) => m,
             Err(p) => p.into_inner(),
         };
-        let missing: Vec<usize> = ds.iter().copied().filter(|d| !map.contains_key(d)).collect();
+        let missing: Vec<usize> = ds
+            .iter()
+            .copied()
+            .filter(|d| !map.contains_key(d))
+            .collect();
         // bound the kept responses: a base far from the sets in use is
         // replaced soon anyway
         if map.len() + missing.len() > MAX_RESPONSES {
