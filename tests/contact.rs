@@ -25,7 +25,7 @@ fn scene(text: &str) -> Result<SceneSetup, SceneError> {
 
 fn box_spec(w: f64, h: f64) -> ShapeSpec {
     ShapeSpec {
-        shape: ShapeKind::Box,
+        shape: InstrumentShape::Box,
         width: Some(w),
         height: Some(h),
         radius: None,
@@ -49,7 +49,7 @@ fn signed_area_is_eq_4_3() {
 
 #[test]
 fn paths_interpolate_and_velocity_segments_agree() {
-    let p = Path::new(
+    let p = InstrumentPath::new(
         "p",
         vec![
             Waypoint {
@@ -78,7 +78,7 @@ fn paths_interpolate_and_velocity_segments_agree() {
         velocities: Some(vec![vec![2.0, 1.0, -0.5, 0.5]]),
         ..Default::default()
     };
-    let v = Path::from_spec("v", &spec).unwrap();
+    let v = InstrumentPath::from_spec("v", &spec).unwrap();
     for t in [0.5, 1.5, 2.2, 3.0, 4.0] {
         assert!((v.pose(t).p - p.pose(t).p).norm() < 1e-14);
     }
@@ -97,19 +97,19 @@ fn projection_agrees_with_parry_off_the_boundary() {
     let shapes = [
         box_spec(0.1, 0.04),
         ShapeSpec {
-            shape: ShapeKind::Ball,
+            shape: InstrumentShape::Ball,
             radius: Some(0.03),
             ..box_spec(1.0, 1.0)
         },
         ShapeSpec {
-            shape: ShapeKind::Capsule,
+            shape: InstrumentShape::Capsule,
             radius: Some(0.02),
             length: Some(0.05),
             ..box_spec(1.0, 1.0)
         },
     ];
     for s in shapes {
-        let i = Instrument::new("s", s, Path::fixed(0.0, 0.0, 0.0), None, false).unwrap();
+        let i = Instrument::new("s", s, InstrumentPath::fixed(0.0, 0.0, 0.0), None, false).unwrap();
         for k in 0..200 {
             let a = k as f64 * 0.731;
             let r = 0.005 + 0.06 * ((k * 37 % 101) as f64 / 101.0);
@@ -152,7 +152,7 @@ fn projection_agrees_with_parry_off_the_boundary() {
 
 #[test]
 fn bad_instrument_input_is_rejected() {
-    let e = Path::new(
+    let e = InstrumentPath::new(
         "tool",
         vec![
             Waypoint {
@@ -175,14 +175,21 @@ fn bad_instrument_input_is_rejected() {
         "{e}"
     );
     let bowtie = ShapeSpec {
-        shape: ShapeKind::Polygon,
+        shape: InstrumentShape::Polygon,
         points: Some(vec![[0.0, 0.0], [1.0, 1.0], [1.0, 0.0], [0.0, 1.0]]),
         ..box_spec(1.0, 1.0)
     };
-    let e = Instrument::new("bow", bowtie, Path::fixed(0.0, 0.0, 0.0), None, false).unwrap_err();
+    let e = Instrument::new(
+        "bow",
+        bowtie,
+        InstrumentPath::fixed(0.0, 0.0, 0.0),
+        None,
+        false,
+    )
+    .unwrap_err();
     assert!(e.to_string().contains("self-intersecting"), "{e}");
     let concave = ShapeSpec {
-        shape: ShapeKind::Polygon,
+        shape: InstrumentShape::Polygon,
         points: Some(vec![
             [0.0, 0.0],
             [2.0, 0.0],
@@ -192,7 +199,14 @@ fn bad_instrument_input_is_rejected() {
         ]),
         ..box_spec(1.0, 1.0)
     };
-    let e = Instrument::new("cc", concave, Path::fixed(0.0, 0.0, 0.0), None, false).unwrap_err();
+    let e = Instrument::new(
+        "cc",
+        concave,
+        InstrumentPath::fixed(0.0, 0.0, 0.0),
+        None,
+        false,
+    )
+    .unwrap_err();
     assert!(e.to_string().contains("not convex"), "{e}");
     // in a scene file: the error names the file and the instrument
     let text = SMALL.replace(

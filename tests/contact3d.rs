@@ -2,7 +2,9 @@
 
 use nalgebra::{Matrix3, Vector3};
 use rheograsp::contact::geometry3d::{closest_on_triangle, point_in_tetrahedron, signed_volume};
-use rheograsp::contact::instrument3d::{Instrument3, Path3, ShapeKind3, ShapeSpec3, Waypoint3};
+use rheograsp::contact::instrument3d::{
+    Instrument3, InstrumentPath3, InstrumentShape3, ShapeSpec3, Waypoint3,
+};
 use rheograsp::fem::{FeModel, ModelOptions};
 use rheograsp::material::MaterialPresets;
 use rheograsp::mesh::box3d::box_tets;
@@ -38,13 +40,13 @@ fn wp(t: f64, p: [f64; 3]) -> Waypoint3 {
 
 fn boxed(name: &str, size: [f64; 3], path: Vec<Waypoint3>) -> Instrument3 {
     let spec = ShapeSpec3 {
-        shape: ShapeKind3::Box,
+        shape: InstrumentShape3::Box,
         size: Some(size),
         radius: None,
         points: None,
         segments: 24,
     };
-    Instrument3::new(name, spec, Path3::new(name, path).unwrap(), None).unwrap()
+    Instrument3::new(name, spec, InstrumentPath3::new(name, path).unwrap(), None).unwrap()
 }
 
 #[test]
@@ -110,7 +112,7 @@ fn closest_on_triangle_is_the_minimum() {
 }
 
 fn shapes() -> Vec<Instrument3> {
-    let st = Path3::new("s", vec![wp(0.0, [0.0; 3])]).unwrap();
+    let st = InstrumentPath3::new("s", vec![wp(0.0, [0.0; 3])]).unwrap();
     let mk = |shape, size, radius, points| ShapeSpec3 {
         shape,
         size,
@@ -121,14 +123,14 @@ fn shapes() -> Vec<Instrument3> {
     vec![
         Instrument3::new(
             "box",
-            mk(ShapeKind3::Box, Some([0.3, 0.2, 0.1]), None, None),
+            mk(InstrumentShape3::Box, Some([0.3, 0.2, 0.1]), None, None),
             st.clone(),
             None,
         )
         .unwrap(),
         Instrument3::new(
             "ball",
-            mk(ShapeKind3::Ball, None, Some(0.15), None),
+            mk(InstrumentShape3::Ball, None, Some(0.15), None),
             st.clone(),
             None,
         )
@@ -136,7 +138,7 @@ fn shapes() -> Vec<Instrument3> {
         Instrument3::new(
             "hull",
             mk(
-                ShapeKind3::Hull,
+                InstrumentShape3::Hull,
                 None,
                 None,
                 Some(vec![
@@ -196,15 +198,15 @@ fn signed_volume_inside_test_agrees_with_parry_and_projection() {
 
 #[test]
 fn non_increasing_path_times_are_rejected() {
-    assert!(Path3::new(
+    assert!(InstrumentPath3::new(
         "a",
         vec![wp(0.0, [0.0; 3]), wp(1.0, [0.0; 3]), wp(1.0, [1.0; 3])]
     )
     .is_err());
-    let e = Path3::new("a", vec![wp(1.0, [0.0; 3]), wp(0.5, [0.0; 3])]).unwrap_err();
+    let e = InstrumentPath3::new("a", vec![wp(1.0, [0.0; 3]), wp(0.5, [0.0; 3])]).unwrap_err();
     assert!(e.to_string().contains("path.waypoints[1]"), "{e}");
-    assert!(Path3::new("a", vec![]).is_err());
-    assert!(Path3::new("a", vec![wp(0.0, [f64::NAN, 0.0, 0.0])]).is_err());
+    assert!(InstrumentPath3::new("a", vec![]).is_err());
+    assert!(InstrumentPath3::new("a", vec![wp(0.0, [f64::NAN, 0.0, 0.0])]).is_err());
     // through a scene file
     let dir = tempfile::tempdir().unwrap();
     let f = dir.path().join("bad.toml");
@@ -240,7 +242,7 @@ duration = 3.0
 #[test]
 fn path_motion_rates() {
     // translation + rotation about z: rates against the analytic ones
-    let p = Path3::new(
+    let p = InstrumentPath3::new(
         "r",
         vec![
             Waypoint3 {
@@ -432,7 +434,7 @@ fn ball_setup(offset: Vector3<f64>) -> Scene3dSetup {
     let c = Vector3::new(0.01, 0.005, 0.02 + r + 0.001) + offset;
     let pts = |z: f64| [c.x, c.y, z];
     let spec = ShapeSpec3 {
-        shape: ShapeKind3::Ball,
+        shape: InstrumentShape3::Ball,
         size: None,
         radius: Some(r),
         points: None,
@@ -445,19 +447,19 @@ fn ball_setup(offset: Vector3<f64>) -> Scene3dSetup {
         let b = Instrument3::new(
             "b",
             spec,
-            Path3::new("b", vec![wp(0.0, [0.0; 3])]).unwrap(),
+            InstrumentPath3::new("b", vec![wp(0.0, [0.0; 3])]).unwrap(),
             None,
         )
         .unwrap();
         ShapeSpec3 {
-            shape: ShapeKind3::Hull,
+            shape: InstrumentShape3::Hull,
             size: None,
             radius: None,
             points: Some(b.vertices.iter().map(|q| (q - offset).into()).collect()),
             segments: 16,
         }
     };
-    let path = Path3::new(
+    let path = InstrumentPath3::new(
         "ball",
         vec![
             wp(0.0, pts(c.z)),

@@ -135,8 +135,12 @@ fn frictionless_plate_slides_at_g_sin_theta() {
 // ---------------------------------------------------------------------------
 
 use rheograsp::contact::contacts::StickSlip;
-use rheograsp::contact::instrument::{Instrument, Path, ShapeKind, ShapeSpec, Waypoint};
-use rheograsp::contact::instrument3d::{Instrument3, Path3, ShapeKind3, ShapeSpec3, Waypoint3};
+use rheograsp::contact::instrument::{
+    Instrument, InstrumentPath, InstrumentShape, ShapeSpec, Waypoint,
+};
+use rheograsp::contact::instrument3d::{
+    Instrument3, InstrumentPath3, InstrumentShape3, ShapeSpec3, Waypoint3,
+};
 use rheograsp::contact::kappa::KappaControl;
 use rheograsp::fem::{FeModel, ModelOptions};
 use rheograsp::material::FiveElement;
@@ -173,7 +177,7 @@ fn block_3d(w: f64, t: f64, hgt: f64, n: [usize; 3]) -> FeModel<3> {
 
 fn box_2d(name: &str, w: f64, hgt: f64, waypoints: Vec<(f64, f64, f64)>) -> Instrument {
     let spec = ShapeSpec {
-        shape: ShapeKind::Box,
+        shape: InstrumentShape::Box,
         width: Some(w),
         height: Some(hgt),
         radius: None,
@@ -190,12 +194,19 @@ fn box_2d(name: &str, w: f64, hgt: f64, waypoints: Vec<(f64, f64, f64)>) -> Inst
             angle: 0.0,
         })
         .collect();
-    Instrument::new(name, spec, Path::new(name, wp).unwrap(), None, false).unwrap()
+    Instrument::new(
+        name,
+        spec,
+        InstrumentPath::new(name, wp).unwrap(),
+        None,
+        false,
+    )
+    .unwrap()
 }
 
 fn box_3d(name: &str, size: [f64; 3], p: [f64; 3]) -> Instrument3 {
     let spec = ShapeSpec3 {
-        shape: ShapeKind3::Box,
+        shape: InstrumentShape3::Box,
         size: Some(size),
         radius: None,
         points: None,
@@ -206,7 +217,7 @@ fn box_3d(name: &str, size: [f64; 3], p: [f64; 3]) -> Instrument3 {
         p,
         r: [0.0; 3],
     }];
-    Instrument3::new(name, spec, Path3::new(name, wp).unwrap(), None).unwrap()
+    Instrument3::new(name, spec, InstrumentPath3::new(name, wp).unwrap(), None).unwrap()
 }
 
 fn settings() -> ContactSettings {
@@ -845,7 +856,7 @@ fn world_block_on_rotated_plate_both_paths() {
         let masses = node_masses(&model);
         let (px, py) = rot(w / 2.0, -0.01);
         let spec = ShapeSpec {
-            shape: ShapeKind::Box,
+            shape: InstrumentShape::Box,
             width: Some(2.0),
             height: Some(0.02),
             radius: None,
@@ -859,9 +870,15 @@ fn world_block_on_rotated_plate_both_paths() {
             y: py,
             angle: -th,
         }];
-        let plate = Instrument::new("plate", spec, Path::new("plate", wp).unwrap(), None, false)
-            .unwrap()
-            .with_contact_law(ContactLaw::Coulomb { mu });
+        let plate = Instrument::new(
+            "plate",
+            spec,
+            InstrumentPath::new("plate", wp).unwrap(),
+            None,
+            false,
+        )
+        .unwrap()
+        .with_contact_law(ContactLaw::Coulomb { mu });
         let mut world = World::new(model, false, Vec::new(), vec![plate], settings());
         let h = 1e-3;
         let v_t = |w: &World<2>| cm_velocity(w, &masses, 0) * c - cm_velocity(w, &masses, 1) * s;

@@ -146,7 +146,7 @@ fn kinematic_grip_effort_and_newton_balance() {
 /// back at 1.4 s.
 #[test]
 fn residual_dent_matches_a_plain_world_along_the_hand_computed_pad_path() {
-    use rheograsp::contact::instrument::{Path as IPath, Waypoint};
+    use rheograsp::contact::instrument::{InstrumentPath, Waypoint};
     use rheograsp::world::{ContactSettings, StepInputs, World};
     use std::sync::Arc;
     let trial = trial_with("default.toml", &[]);
@@ -185,7 +185,7 @@ fn residual_dent_matches_a_plain_world_along_the_hand_computed_pad_path() {
                     angle: 0.0,
                 })
                 .collect();
-            i.path = Arc::new(IPath::new(&i.name, wps).unwrap());
+            i.path = Arc::new(InstrumentPath::new(&i.name, wps).unwrap());
         }
         insts.push(i);
     }

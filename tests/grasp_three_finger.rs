@@ -325,7 +325,7 @@ fn quasi_static_balance_during_the_hold() {
 /// that of a plain World whose instruments follow the recorded link paths.
 #[test]
 fn residual_dent_under_each_finger_matches_a_plain_world_on_the_recorded_paths() {
-    use rheograsp::contact::instrument::{Path as IPath, Waypoint};
+    use rheograsp::contact::instrument::{InstrumentPath, Waypoint};
     use rheograsp::world::{ContactSettings, StepInputs, World};
     use std::sync::Arc;
     let (trial, run, rec) = run();
@@ -354,7 +354,7 @@ fn residual_dent_under_each_finger_matches_a_plain_world_on_the_recorded_paths()
                     }
                 })
                 .collect();
-            i.path = Arc::new(IPath::new(&i.name, wps).unwrap());
+            i.path = Arc::new(InstrumentPath::new(&i.name, wps).unwrap());
             inst_link.push(Some(link.to_string()));
         } else {
             inst_link.push(None); // the table

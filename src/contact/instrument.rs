@@ -41,7 +41,7 @@ fn ferr(name: &str, field: &str, message: String) -> InstrumentError {
 /// Kind of instrument shape.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
-pub enum ShapeKind {
+pub enum InstrumentShape {
     /// Axis-aligned (in the local frame) `width × height` box centred on the
     /// reference point.
     Box,
@@ -58,7 +58,7 @@ pub enum ShapeKind {
 #[serde(deny_unknown_fields)]
 pub struct ShapeSpec {
     /// "box", "ball", "capsule" or "polygon". Required.
-    pub shape: ShapeKind,
+    pub shape: InstrumentShape,
     /// Box width (m), > 0.
     #[serde(default)]
     pub width: Option<f64>,
@@ -119,7 +119,7 @@ pub struct PathSpec {
 
 /// A piecewise-linear path of the instrument's pose.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Path {
+pub struct InstrumentPath {
     pub waypoints: Vec<Waypoint>,
 }
 
@@ -182,7 +182,7 @@ pub(crate) fn check_waypoints(
     Ok(())
 }
 
-impl Path {
+impl InstrumentPath {
     /// A path from waypoints; times must be strictly increasing and finite.
     pub fn new(name: &str, waypoints: Vec<Waypoint>) -> Result<Self, InstrumentError> {
         check_waypoints(
@@ -240,7 +240,7 @@ impl Path {
                         angle: p[2],
                     });
                 }
-                Path::new(name, out)
+                InstrumentPath::new(name, out)
             }
             (None, Some(st), vel) => {
                 let p = pose3(st, "path.start", 0)?;
@@ -272,7 +272,7 @@ impl Path {
                         angle: last.angle + v[2] * d,
                     });
                 }
-                Path::new(name, out)
+                InstrumentPath::new(name, out)
             }
             _ => Err(ferr(
                 name,
@@ -331,7 +331,7 @@ pub struct Instrument {
     pub spec: ShapeSpec,
     /// Local vertices, counter-clockwise (m).
     pub vertices: Vec<Vector2<f64>>,
-    pub path: Arc<Path>,
+    pub path: Arc<InstrumentPath>,
     /// Whether losing all contacts with this instrument may switch κ
     /// (Eq. 4.5). Default: true for moving instruments, false for static ones.
     pub drives_kappa: bool,
@@ -378,7 +378,7 @@ pub fn shape_polygon(name: &str, s: &ShapeSpec) -> Result<Vec<Vector2<f64>>, Ins
         return Err(ferr(name, "segments", format!("must be >= 8, got {n}")));
     }
     let pts: Vec<Vector2<f64>> = match s.shape {
-        ShapeKind::Box => {
+        InstrumentShape::Box => {
             let w = pos("width", s.width)? / 2.0;
             let h = pos("height", s.height)? / 2.0;
             vec![
@@ -388,7 +388,7 @@ pub fn shape_polygon(name: &str, s: &ShapeSpec) -> Result<Vec<Vector2<f64>>, Ins
                 Vector2::new(-w, h),
             ]
         }
-        ShapeKind::Ball => {
+        InstrumentShape::Ball => {
             let r = pos("radius", s.radius)?;
             (0..n)
                 .map(|k| {
@@ -397,7 +397,7 @@ pub fn shape_polygon(name: &str, s: &ShapeSpec) -> Result<Vec<Vector2<f64>>, Ins
                 })
                 .collect()
         }
-        ShapeKind::Capsule => {
+        InstrumentShape::Capsule => {
             let r = pos("radius", s.radius)?;
             let l = pos("length", s.length)? / 2.0;
             let m = n / 2;
@@ -412,7 +412,7 @@ pub fn shape_polygon(name: &str, s: &ShapeSpec) -> Result<Vec<Vector2<f64>>, Ins
             }
             v
         }
-        ShapeKind::Polygon => {
+        InstrumentShape::Polygon => {
             let p = s.points.as_ref().ok_or_else(|| {
                 ferr(
                     name,
@@ -451,7 +451,7 @@ impl Instrument {
     pub fn new(
         name: &str,
         spec: ShapeSpec,
-        path: Path,
+        path: InstrumentPath,
         drives_kappa: Option<bool>,
         remesh: bool,
     ) -> Result<Self, InstrumentError> {

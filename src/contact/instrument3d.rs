@@ -53,7 +53,7 @@ fn nv(v: PVec) -> Vector3<f64> {
 /// Kind of 3D instrument shape.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
-pub enum ShapeKind3 {
+pub enum InstrumentShape3 {
     /// Box of full extents `size = [a, b, c]` (m) centred on the reference point.
     Box,
     /// Ball of `radius` (m) centred on the reference point (inscribed UV sphere).
@@ -67,7 +67,7 @@ pub enum ShapeKind3 {
 #[serde(deny_unknown_fields)]
 pub struct ShapeSpec3 {
     /// "box", "ball" or "hull". Required.
-    pub shape: ShapeKind3,
+    pub shape: InstrumentShape3,
     /// Box full extents [x, y, z] (m), each > 0.
     #[serde(default)]
     pub size: Option<[f64; 3]>,
@@ -105,7 +105,7 @@ pub struct PathSpec3 {
 
 /// Piecewise-linear path of (p, r).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Path3 {
+pub struct InstrumentPath3 {
     pub waypoints: Vec<Waypoint3>,
 }
 
@@ -127,7 +127,7 @@ impl Pose3 {
     }
 }
 
-impl Path3 {
+impl InstrumentPath3 {
     /// A path from waypoints; times strictly increasing, values finite.
     pub fn new(name: &str, waypoints: Vec<Waypoint3>) -> Result<Self, InstrumentError> {
         super::instrument::check_waypoints(
@@ -248,7 +248,7 @@ pub struct Instrument3 {
     pub normals: Vec<Vector3<f64>>,
     /// Fan centre (vertex centroid, local).
     pub center: Vector3<f64>,
-    pub path: Arc<Path3>,
+    pub path: Arc<InstrumentPath3>,
     /// Whether losing all contacts with it may switch κ (Eq. 4.5). Default:
     /// true for moving instruments.
     pub drives_kappa: bool,
@@ -280,7 +280,7 @@ pub fn shape_points(name: &str, s: &ShapeSpec3) -> Result<Vec<Vector3<f64>>, Ins
         }
     };
     match s.shape {
-        ShapeKind3::Box => {
+        InstrumentShape3::Box => {
             let sz = s.size.ok_or_else(|| {
                 ferr(
                     name,
@@ -303,7 +303,7 @@ pub fn shape_points(name: &str, s: &ShapeSpec3) -> Result<Vec<Vector3<f64>>, Ins
                 })
                 .collect())
         }
-        ShapeKind3::Ball => {
+        InstrumentShape3::Ball => {
             let r = pos(
                 "radius",
                 s.radius.ok_or_else(|| {
@@ -333,7 +333,7 @@ pub fn shape_points(name: &str, s: &ShapeSpec3) -> Result<Vec<Vector3<f64>>, Ins
             }
             Ok(v)
         }
-        ShapeKind3::Hull => {
+        InstrumentShape3::Hull => {
             let p = s.points.as_ref().ok_or_else(|| {
                 ferr(
                     name,
@@ -360,7 +360,7 @@ impl Instrument3 {
     pub fn new(
         name: &str,
         spec: ShapeSpec3,
-        path: Path3,
+        path: InstrumentPath3,
         drives_kappa: Option<bool>,
     ) -> Result<Self, InstrumentError> {
         if name.is_empty() {

@@ -28,7 +28,8 @@ pub mod remesh;
 pub mod shape;
 
 pub use instrument::{
-    Instrument, InstrumentError, Path, PathSpec, Pose, ShapeKind, ShapeSpec, Waypoint,
+    Instrument, InstrumentError, InstrumentPath, InstrumentShape, PathSpec, Pose, ShapeSpec,
+    Waypoint,
 };
 pub use layers::{layered_rectangle, Layer, LayerError, LayerMode, LayeredObject};
 pub use remesh::{remesh_with_points, RemeshError, RemeshMode, RemeshOptions, Remeshed};

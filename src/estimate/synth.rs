@@ -6,7 +6,7 @@
 
 use super::experiment::{Experiment, Marker, ModelSpec, ObjectSpec};
 use super::fields::Interpolator;
-use crate::trial::config::{ResolvedTrial, ShapeKind};
+use crate::trial::config::{ObjectShape, ResolvedTrial};
 use crate::trial::output::build_model;
 use crate::trial::protocol::run_protocol;
 use rand::rngs::StdRng;
@@ -120,7 +120,7 @@ pub fn synthesize(trial: &ResolvedTrial, opts: &SynthOptions) -> Result<Experime
         message,
     };
     let c = &trial.config;
-    if c.object.shape != ShapeKind::Rectangle {
+    if c.object.shape != ObjectShape::Rectangle {
         return Err(terr(
             "synth needs a rectangle object (experiments are W x H blocks)".into(),
         ));

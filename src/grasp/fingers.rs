@@ -31,8 +31,10 @@
 //! carries the object's thickness, so its forces are already those on the
 //! whole thickness (N).
 
-use crate::contact::instrument::{Instrument, Path, ShapeKind, ShapeSpec};
-use crate::contact::instrument3d::{Instrument3, Path3, ShapeKind3, ShapeSpec3, Waypoint3};
+use crate::contact::instrument::{Instrument, InstrumentPath, InstrumentShape, ShapeSpec};
+use crate::contact::instrument3d::{
+    Instrument3, InstrumentPath3, InstrumentShape3, ShapeSpec3, Waypoint3,
+};
 use crate::contact::motion::RigidPose;
 use crate::hand::slice::shape_polyhedron;
 use crate::hand::{slice_shape, CollisionShape, HandModel, SliceOptions, SlicePlane};
@@ -78,14 +80,14 @@ pub fn instrument_3d(
     let name = instrument_name(model, link, k);
     let spec = match &c.shape {
         CollisionShape::Box { size } => ShapeSpec3 {
-            shape: ShapeKind3::Box,
+            shape: InstrumentShape3::Box,
             size: Some([size.x, size.y, size.z]),
             radius: None,
             points: None,
             segments: 24,
         },
         CollisionShape::Sphere { radius } => ShapeSpec3 {
-            shape: ShapeKind3::Ball,
+            shape: InstrumentShape3::Ball,
             size: None,
             radius: Some(*radius),
             points: None,
@@ -94,7 +96,7 @@ pub fn instrument_3d(
         other => {
             let (pts, _) = shape_polyhedron(other, 24);
             ShapeSpec3 {
-                shape: ShapeKind3::Hull,
+                shape: InstrumentShape3::Hull,
                 size: None,
                 radius: None,
                 points: Some(pts.iter().map(|p| [p.x, p.y, p.z]).collect()),
@@ -104,7 +106,7 @@ pub fn instrument_3d(
     };
     let x_wc = x_wl * c.x_lc;
     let r = x_wc.rotation.scaled_axis();
-    let path = Path3::new(
+    let path = InstrumentPath3::new(
         &name,
         vec![Waypoint3 {
             t: 0.0,
@@ -156,7 +158,7 @@ pub fn instrument_2d(
         return Ok(None);
     }
     let spec = ShapeSpec {
-        shape: ShapeKind::Polygon,
+        shape: InstrumentShape::Polygon,
         width: None,
         height: None,
         radius: None,
@@ -164,11 +166,17 @@ pub fn instrument_2d(
         points: Some(pts),
         segments: 48,
     };
-    let inst = Instrument::new(&name, spec, Path::fixed(o.x, o.y, 0.0), Some(true), false)
-        .map_err(|e| GraspError::Link {
-            link: model.links[link].name.clone(),
-            message: format!("section of collision {k} ({}): {e}", c.shape.kind()),
-        })?;
+    let inst = Instrument::new(
+        &name,
+        spec,
+        InstrumentPath::fixed(o.x, o.y, 0.0),
+        Some(true),
+        false,
+    )
+    .map_err(|e| GraspError::Link {
+        link: model.links[link].name.clone(),
+        message: format!("section of collision {k} ({}): {e}", c.shape.kind()),
+    })?;
     let r_lw = x_wl.rotation.inverse();
     Ok(Some((
         inst,

@@ -36,8 +36,10 @@ use super::fingers::{
 };
 use super::scene::{GraspScene, ObjectModel};
 use super::surface::boundary_facets;
-use crate::contact::instrument::{Instrument, Path, ShapeKind, ShapeSpec};
-use crate::contact::instrument3d::{Instrument3, Path3, ShapeKind3, ShapeSpec3, Waypoint3};
+use crate::contact::instrument::{Instrument, InstrumentPath, InstrumentShape, ShapeSpec};
+use crate::contact::instrument3d::{
+    Instrument3, InstrumentPath3, InstrumentShape3, ShapeSpec3, Waypoint3,
+};
 use crate::contact::law::ContactLaw;
 use crate::hand::{HandInputs, HandModel, HandSim, HandSimOptions, JointKind, SlicePlane, Wrench};
 use crate::world::{ContactSettings, StepInputs, World};
@@ -175,7 +177,7 @@ impl GraspSim {
                     t.top,
                 ));
                 let spec = ShapeSpec {
-                    shape: ShapeKind::Box,
+                    shape: InstrumentShape::Box,
                     width: Some(t.size[0]),
                     height: Some(t.thickness),
                     radius: None,
@@ -183,7 +185,7 @@ impl GraspSim {
                     points: None,
                     segments: 48,
                 };
-                let path = Path::fixed(c.x, t.top - 0.5 * t.thickness, 0.0);
+                let path = InstrumentPath::fixed(c.x, t.top - 0.5 * t.thickness, 0.0);
                 insts.push(
                     Instrument::new("table", spec, path, Some(false), false)
                         .map_err(ferr("table"))?,
@@ -209,13 +211,13 @@ impl GraspSim {
                     }
                 }
                 let spec = ShapeSpec3 {
-                    shape: ShapeKind3::Box,
+                    shape: InstrumentShape3::Box,
                     size: Some([t.size[0], t.size[1], t.thickness]),
                     radius: None,
                     points: None,
                     segments: 24,
                 };
-                let path = Path3::new(
+                let path = InstrumentPath3::new(
                     "table",
                     vec![Waypoint3 {
                         t: 0.0,

@@ -442,12 +442,14 @@ fn push_and_roll_by_contact(
     spec: &PushRollSpec,
     model: FeModel<2>,
 ) -> Result<PushRollResult, StudyError> {
-    use crate::contact::instrument::{Instrument, Path, ShapeKind, ShapeSpec, Waypoint};
+    use crate::contact::instrument::{
+        Instrument, InstrumentPath, InstrumentShape, ShapeSpec, Waypoint,
+    };
     let r = spec.radius;
     let (v, tp, tr) = (spec.speed, spec.t_push, spec.t_roll);
     let plate_h = 0.2 * r;
     let shape = ShapeSpec {
-        shape: ShapeKind::Box,
+        shape: InstrumentShape::Box,
         width: Some(6.0 * r),
         height: Some(plate_h),
         radius: None,
@@ -463,7 +465,7 @@ fn push_and_roll_by_contact(
     };
     let y0 = 2.0 * r + 0.5 * plate_h;
     let y1 = y0 - v * tp;
-    let plate_path = Path::new(
+    let plate_path = InstrumentPath::new(
         "plate",
         vec![wp(0.0, 0.0, y0), wp(tp, 0.0, y1), wp(tp + tr, -v * tr, y1)],
     )
@@ -480,7 +482,7 @@ fn push_and_roll_by_contact(
     let floor = Instrument::new(
         "floor",
         shape,
-        Path::fixed(0.0, -0.5 * plate_h, 0.0),
+        InstrumentPath::fixed(0.0, -0.5 * plate_h, 0.0),
         Some(false),
         false,
     )

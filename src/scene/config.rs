@@ -7,7 +7,7 @@
 #![allow(clippy::result_large_err)]
 
 use crate::contact::instrument::{
-    Instrument, InstrumentError, Path, PathSpec, ShapeKind, ShapeSpec,
+    Instrument, InstrumentError, InstrumentPath, InstrumentShape, PathSpec, ShapeSpec,
 };
 use crate::contact::layers::{layered_rectangle, Layer, LayerError, LayerMode};
 use crate::contact::remesh::RemeshOptions;
@@ -15,7 +15,7 @@ use crate::fem::{FeModel, ModelOptions};
 use crate::material::{FiveElement, PresetError};
 use crate::mesh::polygon::{mesh_polygon, Outline, PolygonMeshOptions};
 use crate::mesh::structured::rectangle;
-use crate::trial::config::{MaterialConfig, ObjectConfig, OutputConfig, ShapeKind as ObjShape};
+use crate::trial::config::{MaterialConfig, ObjectConfig, ObjectShape, OutputConfig};
 use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 use std::path::Path as FsPath;
@@ -137,7 +137,7 @@ pub struct InstrumentConfig {
     /// Unique name. Required.
     pub name: String,
     /// "box", "ball", "capsule" or "polygon". Required.
-    pub shape: ShapeKind,
+    pub shape: InstrumentShape,
     /// Box width / height (m), > 0.
     #[serde(default)]
     pub width: Option<f64>,
@@ -454,7 +454,7 @@ pub fn resolve_scene(
                 "give either [material] or [[layers]], not both".into(),
             ));
         }
-        if o.shape != ObjShape::Rectangle {
+        if o.shape != ObjectShape::Rectangle {
             return Err(fe(
                 "object.shape",
                 "layered objects must be rectangles".into(),
@@ -523,13 +523,13 @@ pub fn resolve_scene(
         let (mat, name) = resolve_material(m, file, "material", base)?;
         material_name = name;
         let mesh = match o.shape {
-            ObjShape::Box => {
+            ObjectShape::Box => {
                 return Err(fe(
                     "object.shape",
                     "\"box\" is a 3D shape; 2D scenes use rectangle, polygon or mesh".into(),
                 ))
             }
-            ObjShape::Mesh => {
+            ObjectShape::Mesh => {
                 let rel = o.mesh_file.as_ref().ok_or_else(|| {
                     fe(
                         "object.mesh_file",
@@ -538,7 +538,7 @@ pub fn resolve_scene(
                 })?;
                 crate::trial::load_mesh_file(&base.join(rel)).map_err(mesh_err)?
             }
-            ObjShape::Rectangle => {
+            ObjectShape::Rectangle => {
                 let w = o
                     .width
                     .ok_or_else(|| fe("object.width", "missing (m)".into()))?;
@@ -548,7 +548,7 @@ pub fn resolve_scene(
                 let div = o.divisions_2d().map_err(|m| fe("object.mesh", m))?;
                 rectangle(w, h, div[0], div[1], o.pattern).map_err(|e| mesh_err(e.to_string()))?
             }
-            ObjShape::Polygon => {
+            ObjectShape::Polygon => {
                 let outline = match (&o.outline, &config.outline) {
                     (Some(p), None) => Outline::from_points(p)
                         .map_err(|e| fe("object.outline", e.to_string()))?,
@@ -625,7 +625,7 @@ pub fn resolve_scene(
                 )
             })?;
         }
-        let path = Path::from_spec(&ic.name, &ic.path).map_err(ierr)?;
+        let path = InstrumentPath::from_spec(&ic.name, &ic.path).map_err(ierr)?;
         instruments.push({
             let inst =
                 Instrument::new(&ic.name, spec, path, ic.drives_kappa, ic.remesh).map_err(ierr)?;

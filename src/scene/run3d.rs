@@ -33,7 +33,9 @@
 
 use super::config::{resolve_material, SceneSettings};
 use crate::contact::instrument::InstrumentError;
-use crate::contact::instrument3d::{Instrument3, Path3, PathSpec3, ShapeKind3, ShapeSpec3};
+use crate::contact::instrument3d::{
+    Instrument3, InstrumentPath3, InstrumentShape3, PathSpec3, ShapeSpec3,
+};
 use crate::fem::{FeModel, ModelOptions, State, StrainMeasure};
 use crate::mesh::box3d::box_tets;
 use crate::mesh::Mesh;
@@ -104,7 +106,7 @@ pub struct Instrument3dConfig {
     /// Unique name. Required.
     pub name: String,
     /// "box" (size) | "ball" (radius, segments) | "hull" (points).
-    pub shape: ShapeKind3,
+    pub shape: InstrumentShape3,
     /// Box full extents [x, y, z] (m), > 0.
     #[serde(default)]
     pub size: Option<[f64; 3]>,
@@ -294,7 +296,7 @@ pub fn resolve_scene3d(
             file: file.to_string(),
             source,
         };
-        let path = Path3::from_spec(&ic.name, &ic.path).map_err(ierr)?;
+        let path = InstrumentPath3::from_spec(&ic.name, &ic.path).map_err(ierr)?;
         let spec = ShapeSpec3 {
             shape: ic.shape,
             size: ic.size,

@@ -31,7 +31,7 @@ pub struct TrialConfig {
 /// Object outline.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
-pub enum ShapeKind {
+pub enum ObjectShape {
     /// A `width × height` rectangle meshed `mesh = [nx, ny]`.
     Rectangle,
     /// A closed polygon `outline` meshed by constrained Delaunay triangulation.
@@ -58,7 +58,7 @@ pub struct ObjectConfig {
     pub dimension: usize,
     /// "rectangle" (default, 2D), "polygon" (2D), "box" (3D) or "mesh".
     #[serde(default = "default_shape")]
-    pub shape: ShapeKind,
+    pub shape: ObjectShape,
     /// Width W (m), > 0. For a polygon, taken from its bounding box if absent.
     #[serde(default)]
     pub width: Option<f64>,
@@ -105,8 +105,8 @@ pub struct ObjectConfig {
     pub gravity: f64,
 }
 
-fn default_shape() -> ShapeKind {
-    ShapeKind::Rectangle
+fn default_shape() -> ObjectShape {
+    ObjectShape::Rectangle
 }
 
 fn default_dimension() -> usize {
@@ -265,14 +265,16 @@ pub fn resolve(config: TrialConfig, file: &str, base: &Path) -> Result<ResolvedT
         ));
     }
     let dims_ok = match (o.dimension, o.shape) {
-        (2, ShapeKind::Box) => Err("\"box\" is a 3D shape (set dimension = 3)"),
-        (3, ShapeKind::Rectangle | ShapeKind::Polygon) => Err("a 3D object is \"box\" or \"mesh\""),
+        (2, ObjectShape::Box) => Err("\"box\" is a 3D shape (set dimension = 3)"),
+        (3, ObjectShape::Rectangle | ObjectShape::Polygon) => {
+            Err("a 3D object is \"box\" or \"mesh\"")
+        }
         _ => Ok(()),
     };
     dims_ok.map_err(|m| field_err(file, "object.shape", m.to_string()))?;
     let div = o.divisions();
     match o.shape {
-        ShapeKind::Rectangle | ShapeKind::Box => {
+        ObjectShape::Rectangle | ObjectShape::Box => {
             let want = o.dimension;
             if div.len() != want || div.contains(&0) {
                 return Err(field_err(
@@ -285,7 +287,7 @@ pub fn resolve(config: TrialConfig, file: &str, base: &Path) -> Result<ResolvedT
         _ => {}
     }
     match o.shape {
-        ShapeKind::Rectangle | ShapeKind::Box => {
+        ObjectShape::Rectangle | ObjectShape::Box => {
             if o.width.is_none() {
                 return Err(field_err(
                     file,
@@ -301,7 +303,7 @@ pub fn resolve(config: TrialConfig, file: &str, base: &Path) -> Result<ResolvedT
                 ));
             }
         }
-        ShapeKind::Mesh => {
+        ObjectShape::Mesh => {
             if o.mesh_file.is_none() {
                 return Err(field_err(
                     file,
@@ -310,7 +312,7 @@ pub fn resolve(config: TrialConfig, file: &str, base: &Path) -> Result<ResolvedT
                 ));
             }
         }
-        ShapeKind::Polygon => {
+        ObjectShape::Polygon => {
             if o.outline.as_ref().is_none_or(|p| p.len() < 3) {
                 return Err(field_err(
                     file,

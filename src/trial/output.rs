@@ -3,7 +3,7 @@
 //! a temporary name in the output folder and renamed, so it appears whole or
 //! not at all; other files in the folder are left alone.
 
-use super::config::{ResolvedTrial, ShapeKind, TrialError};
+use super::config::{ObjectShape, ResolvedTrial, TrialError};
 use super::protocol::{ProtocolError, ProtocolResult, PushMode};
 use crate::fem::FeModel;
 use crate::mesh::structured::rectangle;
@@ -41,7 +41,7 @@ pub fn build_mesh(trial: &ResolvedTrial) -> Result<Mesh<2>, TrialError> {
         message,
     };
     match o.shape {
-        ShapeKind::Rectangle => {
+        ObjectShape::Rectangle => {
             let d = o.divisions();
             rectangle(
                 o.width.unwrap_or_default(),
@@ -52,9 +52,9 @@ pub fn build_mesh(trial: &ResolvedTrial) -> Result<Mesh<2>, TrialError> {
             )
             .map_err(|e| mesh_err(e.to_string()))
         }
-        ShapeKind::Box => Err(mesh_err("\"box\" is a 3D shape (set dimension = 3)".into())),
-        ShapeKind::Polygon => crate::trial::polygon_mesh(trial).map_err(mesh_err),
-        ShapeKind::Mesh => crate::trial::file_mesh(trial).map_err(mesh_err),
+        ObjectShape::Box => Err(mesh_err("\"box\" is a 3D shape (set dimension = 3)".into())),
+        ObjectShape::Polygon => crate::trial::polygon_mesh(trial).map_err(mesh_err),
+        ObjectShape::Mesh => crate::trial::file_mesh(trial).map_err(mesh_err),
     }
 }
 
@@ -66,7 +66,7 @@ pub fn build_mesh_3d(trial: &ResolvedTrial) -> Result<Mesh<3>, TrialError> {
         message,
     };
     match o.shape {
-        ShapeKind::Box => {
+        ObjectShape::Box => {
             let d = o.divisions();
             crate::mesh::box3d::box_tets(
                 o.width.unwrap_or_default(),
@@ -78,7 +78,7 @@ pub fn build_mesh_3d(trial: &ResolvedTrial) -> Result<Mesh<3>, TrialError> {
             )
             .map_err(|e| mesh_err(e.to_string()))
         }
-        ShapeKind::Mesh => {
+        ObjectShape::Mesh => {
             let rel = o.mesh_file.clone().unwrap_or_default();
             let (mut mesh, _) = crate::mesh::gmsh::load_msh3(trial.base.join(rel))
                 .map_err(|e| mesh_err(e.to_string()))?;
@@ -276,7 +276,7 @@ fn summary_json<const D: usize>(
         "mesh": {
             "nodes": model.mesh.n_nodes(),
             "elements": model.mesh.n_elements(),
-            "divisions": if matches!(c.object.shape, ShapeKind::Rectangle | ShapeKind::Box) { json!(c.object.divisions()) } else { Value::Null },
+            "divisions": if matches!(c.object.shape, ObjectShape::Rectangle | ObjectShape::Box) { json!(c.object.divisions()) } else { Value::Null },
         },
         "integrator": {
             "name": c.integrator.name,
