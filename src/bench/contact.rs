@@ -14,9 +14,10 @@ pub fn run(scene_dir: &Path) -> Result<()> {
         b.fig45_nodes, b.fig45_simulated, b.fig45_wall, b.fig45_realtime_factor
     );
     println!(
-        "  Fig. 4.5 World::step during the hold ({} nodes in contact, no contact changes): {:.1} us",
+        "  Fig. 4.5 World::step during the hold ({} nodes in contact, no contact changes): {:.1} us by superposition, {:.1} us with the contact rows in the KKT system",
         b.world_step_contacts,
-        b.world_step_wall * 1e6
+        b.world_step_wall * 1e6,
+        b.world_step_wall_kkt * 1e6
     );
     println!(
         "  Fig. 4.9 remeshing step: {:.3} ms ({} -> {} nodes)",

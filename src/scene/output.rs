@@ -243,6 +243,10 @@ pub struct ContactBench {
     /// of nodes in contact then.
     pub world_step_wall: f64,
     pub world_step_contacts: usize,
+    /// The same with the contact rows in the KKT system
+    /// ([`crate::world::World::set_superposition`]`(false)`: one masked
+    /// factorization reused while the contact set stays).
+    pub world_step_wall_kkt: f64,
 }
 
 /// Runs the shipped Fig. 4.5 (switching) and Fig. 4.9 scenes from
@@ -251,7 +255,8 @@ pub fn contact_benchmark(scene_dir: &Path) -> Result<ContactBench, SceneError> {
     let a = run_scene_file(&scene_dir.join("fig4-5-semicircle-switching.toml"))?;
     let b = run_scene_file(&scene_dir.join("fig4-9-narrow-remesh.toml"))?;
     let ev = b.result.remeshes.first();
-    let (world_step_wall, world_step_contacts) = hold_step_timing(&a.setup)?;
+    let (world_step_wall, world_step_contacts) = hold_step_timing(&a.setup, true)?;
+    let (world_step_wall_kkt, _) = hold_step_timing(&a.setup, false)?;
     Ok(ContactBench {
         fig45_nodes: a.setup.model.mesh.n_nodes(),
         fig45_simulated: a.setup.settings.duration,
@@ -262,15 +267,21 @@ pub fn contact_benchmark(scene_dir: &Path) -> Result<ContactBench, SceneError> {
         remesh_nodes_after: ev.map(|e| e.nodes_after).unwrap_or(0),
         world_step_wall,
         world_step_contacts,
+        world_step_wall_kkt,
     })
 }
 
-/// Steps the scene's world to t = 5 s, then times the steps to 7 s.
-fn hold_step_timing(setup: &SceneSetup) -> Result<(f64, usize), SceneError> {
+/// Steps the scene's world to t = 5 s, then times the steps to 7 s, with
+/// the contact rows by superposition (the scenes' default) or in the KKT
+/// system.
+fn hold_step_timing(setup: &SceneSetup, superposition: bool) -> Result<(f64, usize), SceneError> {
     use crate::scenario::scene::{scene_clock, scene_world};
     use crate::world::StepInputs;
     let p = setup.params();
     let mut world = scene_world(&setup.model, &setup.instruments, &setup.interface_pairs, &p);
+    if !superposition {
+        world.set_superposition(false);
+    }
     let mut clock = scene_clock(&setup.model, &setup.instruments, &p);
     let err = |source| SceneError::Run {
         file: setup.file.clone(),

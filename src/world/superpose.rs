@@ -101,9 +101,66 @@ impl Superposition {
                 slot.insert((z, rep.multipliers));
             }
         }
+        // next = x0 + Σ_d coef[d]·z_d over the distinct dofs d of the loads
+        // and of the rows' force terms: one pass over each response however
+        // many rows share its dof (a 2D stick contact has two rows of two
+        // terms each on the same two dofs)
+        let mut coef: std::collections::BTreeMap<usize, f64> = Default::default();
+        for &(d, f) in loads {
+            *coef.entry(d).or_insert(0.0) += f;
+        }
+        let m = rows.len();
+        let mut lam_out = Vec::new();
+        if m > 0 {
+            let mut sm = nalgebra::DMatrix::<f64>::zeros(m, m);
+            let mut rhs = nalgebra::DVector::<f64>::zeros(m);
+            for j in 0..m {
+                let tj = force_terms(j);
+                for (i, (ti, _)) in rows.iter().enumerate() {
+                    let mut s = 0.0;
+                    for &(dj, cj) in tj {
+                        let z = &self.resp[&dj].0;
+                        for &(di, ci) in ti {
+                            s += ci * cj * z.u[di];
+                        }
+                    }
+                    sm[(i, j)] = s;
+                }
+            }
+            // the rows' values after the loads alone
+            for (i, (ti, b)) in rows.iter().enumerate() {
+                let mut a = 0.0;
+                for &(di, ci) in ti {
+                    let mut u = x0.u[di];
+                    for (&d, &f) in &coef {
+                        u += f * self.resp[&d].0.u[di];
+                    }
+                    a += ci * u;
+                }
+                rhs[i] = b - a;
+            }
+            let chol = if symmetric {
+                sm.clone().cholesky()
+            } else {
+                None
+            };
+            let lam = match chol {
+                Some(c) => c.solve(&rhs),
+                None => sm.lu().solve(&rhs).ok_or(LinalgError::Factorization(
+                    "singular contact Schur complement (a node constrained twice?)".into(),
+                ))?,
+            };
+            for j in 0..m {
+                for &(dj, cj) in force_terms(j) {
+                    *coef.entry(dj).or_insert(0.0) += lam[j] * cj;
+                }
+            }
+            lam_out = lam.iter().copied().collect();
+        }
         let mut next = x0.clone();
         let mut mult = m0.to_vec();
-        let add = |next: &mut State, mult: &mut Vec<f64>, l: f64, z: &State, zm: &[f64]| {
+        for (d, &l) in &coef {
+            let (z, zm) = &self.resp[d];
             for k in 0..n {
                 next.u[k] += l * z.u[k];
                 next.v[k] += l * z.v[k];
@@ -114,54 +171,7 @@ impl Superposition {
             for (a, b) in mult.iter_mut().zip(zm) {
                 *a += l * b;
             }
-        };
-        for &(d, f) in loads {
-            let (z, zm) = &self.resp[&d];
-            add(&mut next, &mut mult, f, z, zm);
         }
-        let m = rows.len();
-        if m == 0 {
-            return Ok((next, mult, Vec::new()));
-        }
-        let mut sm = nalgebra::DMatrix::<f64>::zeros(m, m);
-        let mut rhs = nalgebra::DVector::<f64>::zeros(m);
-        for j in 0..m {
-            let tj = force_terms(j);
-            for (i, (ti, _)) in rows.iter().enumerate() {
-                let mut s = 0.0;
-                for &(dj, cj) in tj {
-                    let z = &self.resp[&dj].0;
-                    for &(di, ci) in ti {
-                        s += ci * cj * z.u[di];
-                    }
-                }
-                sm[(i, j)] = s;
-            }
-        }
-        for (i, (ti, b)) in rows.iter().enumerate() {
-            let mut a = 0.0;
-            for &(di, ci) in ti {
-                a += ci * next.u[di];
-            }
-            rhs[i] = b - a;
-        }
-        let chol = if symmetric {
-            sm.clone().cholesky()
-        } else {
-            None
-        };
-        let lam = match chol {
-            Some(c) => c.solve(&rhs),
-            None => sm.lu().solve(&rhs).ok_or(LinalgError::Factorization(
-                "singular contact Schur complement (a node constrained twice?)".into(),
-            ))?,
-        };
-        for j in 0..m {
-            for &(dj, cj) in force_terms(j) {
-                let (z, zm) = &self.resp[&dj];
-                add(&mut next, &mut mult, lam[j] * cj, z, zm);
-            }
-        }
-        Ok((next, mult, lam.iter().copied().collect()))
+        Ok((next, mult, lam_out))
     }
 }
