@@ -115,13 +115,16 @@ impl Superposition {
             let mut sm = nalgebra::DMatrix::<f64>::zeros(m, m);
             let mut rhs = nalgebra::DVector::<f64>::zeros(m);
             for j in 0..m {
-                let tj = force_terms(j);
+                // the responses of row j's force terms, looked up once
+                let tj: Vec<(&[f64], f64)> = force_terms(j)
+                    .iter()
+                    .map(|&(dj, cj)| (self.resp[&dj].0.u.as_slice(), cj))
+                    .collect();
                 for (i, (ti, _)) in rows.iter().enumerate() {
                     let mut s = 0.0;
-                    for &(dj, cj) in tj {
-                        let z = &self.resp[&dj].0;
+                    for &(zu, cj) in &tj {
                         for &(di, ci) in ti {
-                            s += ci * cj * z.u[di];
+                            s += ci * cj * zu[di];
                         }
                     }
                     sm[(i, j)] = s;
