@@ -83,18 +83,7 @@ impl Sweep {
 /// the first run).
 pub fn load_sweep(path: &Path) -> Result<Sweep, GraspError> {
     let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|source| {
-        GraspError::File(crate::file_error::FileError::Io {
-            file: file.clone(),
-            source,
-        })
-    })?;
-    let cfg: SweepConfig = toml::from_str(&text).map_err(|e| {
-        GraspError::File(crate::file_error::FileError::Parse {
-            file: file.clone(),
-            message: e.to_string(),
-        })
-    })?;
+    let cfg: SweepConfig = crate::file_error::load_toml(path)?;
     let trial_file = path.parent().unwrap_or(Path::new(".")).join(&cfg.trial);
     let tt = std::fs::read_to_string(&trial_file).map_err(|e| {
         GraspError::field(
@@ -103,12 +92,7 @@ pub fn load_sweep(path: &Path) -> Result<Sweep, GraspError> {
             format!("cannot read {}: {e}", trial_file.display()),
         )
     })?;
-    let trial_text: Value = toml::from_str(&tt).map_err(|e| {
-        GraspError::File(crate::file_error::FileError::Parse {
-            file: trial_file.display().to_string(),
-            message: e.to_string(),
-        })
-    })?;
+    let trial_text: Value = crate::file_error::parse_toml(&trial_file.display().to_string(), &tt)?;
     if cfg.parameters.is_empty() {
         return Err(GraspError::field(
             &file,

@@ -90,18 +90,7 @@ pub struct GraspTrial {
 /// Reads, checks and resolves a grasp trial file.
 pub fn load_grasp_trial(path: &Path) -> Result<GraspTrial, GraspError> {
     let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|source| {
-        GraspError::File(crate::file_error::FileError::Io {
-            file: file.clone(),
-            source,
-        })
-    })?;
-    let config: GraspTrialConfig = toml::from_str(&text).map_err(|e| {
-        GraspError::File(crate::file_error::FileError::Parse {
-            file: file.clone(),
-            message: e.to_string(),
-        })
-    })?;
+    let config: GraspTrialConfig = crate::file_error::load_toml(path)?;
     resolve_trial(config, &file, path.parent().unwrap_or(Path::new(".")))
 }
 
