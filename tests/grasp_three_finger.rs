@@ -321,6 +321,32 @@ fn quasi_static_balance_during_the_hold() {
     assert!(checked > 150, "{checked}");
 }
 
+/// The script raises the base only in "retract", after "open": the fingers
+/// have let go by then (no two links carry force when it starts), so the
+/// trial has no lift window, and no slip or hold is reported for it.
+#[test]
+fn retract_after_opening_is_not_a_lift() {
+    let (trial, run, rec) = run();
+    let retract = trial
+        .script
+        .iter()
+        .find(|s| s.label == "retract")
+        .expect("the shipped script retracts");
+    let k = run
+        .samples
+        .iter()
+        .position(|s| s.t > retract.start + 1e-9)
+        .expect("a sample in the retract");
+    let loaded = rec.wrenches[k]
+        .iter()
+        .filter(|(f, _, _)| f.norm() > 1e-9)
+        .count();
+    assert!(loaded < 2, "{loaded} links still loaded at the retract");
+    assert_eq!(run.lift, None, "a retract counted as a lift");
+    assert_eq!(run.max_slip, 0.0);
+    assert!(!run.held);
+}
+
 /// The dent each finger leaves (after release and 1 s of recovery) equals
 /// that of a plain World whose instruments follow the recorded link paths.
 #[test]

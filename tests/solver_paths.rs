@@ -426,3 +426,117 @@ fn stable_structure_with_updates_matches_condensed() {
         reference.factorizations
     );
 }
+
+/// The step ladder replayed after an event (dt_min, 2 dt_min, …, the cap,
+/// as after every phase change of a trial) with a cache that holds fewer
+/// factorizations than the ladder has sizes: the second ladder finds its
+/// short steps (all but the newest entry's slot are kept for them), where
+/// least-recently-used eviction would miss every size again (each evicted
+/// just before it is needed). The results equal an unbounded cache's.
+#[test]
+fn bounded_cache_keeps_the_short_steps_of_a_replayed_ladder() {
+    let m = model(StrainMeasure::Cauchy);
+    let cons = constraints(&m, false);
+    let ladder: Vec<f64> = (0..8).flat_map(|k| [1e-3 * 2f64.powi(k); 2]).collect();
+    let mut hs = ladder.clone();
+    hs.extend(std::iter::repeat_n(0.128, 10));
+    hs.extend(ladder.iter().copied());
+    let sizes = 8;
+    let mut one = ImplicitSolver::new();
+    let mut st_one = rest(&m);
+    run(&m, &cons, &mut one, &hs[..1], &mut st_one);
+    let one_factor = one.cached_bytes();
+    let slots = 4;
+    let mut small = ImplicitSolver::new();
+    small.cache_bytes = slots * one_factor + one_factor / 2;
+    let mut big = ImplicitSolver::new();
+    let (mut st_small, mut st_big) = (rest(&m), rest(&m));
+    run(&m, &cons, &mut small, &hs, &mut st_small);
+    run(&m, &cons, &mut big, &hs, &mut st_big);
+    assert_eq!(st_small, st_big);
+    assert_eq!(big.factorizations, sizes);
+    // first ladder: every size once; second: at most the sizes that did
+    // not fit beside the newest entry
+    let at_most = sizes + (sizes - (slots - 1));
+    println!(
+        "ladder of {sizes} sizes twice, cache of {slots}: {} factorizations (LRU: {})",
+        small.factorizations,
+        2 * sizes
+    );
+    assert!(
+        small.factorizations <= at_most,
+        "{} factorizations, expected at most {at_most}",
+        small.factorizations
+    );
+    assert!(small.cached_bytes() <= small.cache_bytes);
+}
+
+/// A contact set kept for many steps next to a masked base (k changed dofs
+/// solved by Schur update on every step) is factorized as a base of its
+/// own once the updates have cost about one factorization, exactly once,
+/// not early, and the results stay those of the condensed path.
+#[test]
+fn kept_update_is_refactorized_once_it_has_cost_a_factorization() {
+    let m = slab_3d(
+        [0.02, 0.01, 0.02],
+        0.005,
+        [4, 2, 2],
+        sweets1(),
+        StrainMeasure::Cauchy,
+    )
+    .unwrap();
+    let bottom: Vec<usize> = m.mesh.node_set("bottom").to_vec();
+    let top: Vec<usize> = m.mesh.node_set("top").to_vec();
+    let cons_with = |contact: &[usize]| -> ConstraintSet {
+        let mut cons = ConstraintSet::new();
+        let gb = cons.group("bottom");
+        let gc = cons.group("contact");
+        for &nd in &bottom {
+            for k in 0..3 {
+                cons.prescribe(nd * 3 + k, Trajectory::constant(0.0), gb);
+            }
+        }
+        for &nd in contact {
+            cons.prescribe(nd * 3, Trajectory::constant(0.0), gc);
+            cons.prescribe(nd * 3 + 1, Trajectory::constant(0.0), gc);
+            cons.prescribe(nd * 3 + 2, Trajectory::ramp_hold(0.0, -1e-3, 0.0, 1.0), gc);
+        }
+        cons
+    };
+    let free = cons_with(&[]);
+    let held = cons_with(&top[..4]); // 12 dofs from the base
+    let n = m.n_dofs();
+    let mut gravity = vec![0.0; n];
+    for d in (2..n).step_by(3) {
+        gravity[d] = -1e-3;
+    }
+    let mut reference = ImplicitSolver::new();
+    let mut stable = ImplicitSolver::new();
+    stable.stable_structure = true;
+    let (mut st_r, mut st_s) = (rest(&m), rest(&m));
+    let h = 2e-3;
+    let mut promoted_at = None;
+    let steps = 2000;
+    for i in 0..steps {
+        let cons = if i == 0 { &free } else { &held };
+        let before = stable.factorizations;
+        let (a, ra) = reference.step(&m, cons, &st_r, h, &gravity).unwrap();
+        let (b, rb) = stable.step(&m, cons, &st_s, h, &gravity).unwrap();
+        if i > 0 && stable.factorizations > before {
+            assert!(promoted_at.is_none(), "refactorized again at step {i}");
+            promoted_at = Some(i);
+        }
+        if i % 50 == 0 || Some(i) == promoted_at {
+            let du = max_diff(&a.u, &b.u) / max_abs(&a.u).max(1e-300);
+            let dl = max_diff(&ra.multipliers, &rb.multipliers) / max_abs(&ra.multipliers);
+            assert!(du < 1e-9 && dl < 1e-9, "step {i}: u {du:e}, ℓ {dl:e}");
+        }
+        (st_r, st_s) = (a, b);
+    }
+    let at = promoted_at.expect("the kept update was never refactorized");
+    println!("12-dof update refactorized as a base at step {at} of {steps}");
+    // not early: a Schur update of 12 dofs is far cheaper per step than a
+    // factorization, so it must serve many steps first
+    assert!(at >= 100, "refactorized after {at} steps");
+    assert_eq!(stable.factorizations, 2);
+}

@@ -20,10 +20,11 @@ pub fn run(scene_dir: &Path) -> Result<()> {
         b.world_step_wall_kkt * 1e6
     );
     println!(
-        "  Fig. 4.9 remeshing step: {:.3} ms ({} -> {} nodes)",
+        "  Fig. 4.9 remeshing step: {:.3} ms ({} -> {} nodes; the remesh and transfer alone, the span timed before World: {:.3} ms)",
         b.remesh_wall * 1e3,
         b.remesh_nodes_before,
-        b.remesh_nodes_after
+        b.remesh_nodes_after,
+        b.remesh_only_wall * 1e3
     );
     Ok(())
 }

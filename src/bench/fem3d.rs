@@ -17,13 +17,14 @@ pub fn run() -> Result<()> {
         SLAB_DIVISIONS[0], SLAB_DIVISIONS[1], SLAB_DIVISIONS[2]
     );
     println!(
-        "{:>14} {:>6} {:>7} {:>6} {:>9} {:>7} {:>10} {:>12} {:>12} {:>13} {:>14}",
+        "{:>14} {:>6} {:>7} {:>6} {:>9} {:>7} {:>8} {:>10} {:>12} {:>12} {:>13} {:>14}",
         "strain",
         "tets",
         "nodes",
         "dofs",
         "sim [s]",
         "steps",
+        "factor.",
         "wall [s]",
         "x real time",
         "peak F [N]",
@@ -37,13 +38,14 @@ pub fn run() -> Result<()> {
     ] {
         let b = bench_3d_slab(strain, SLAB_DIVISIONS, None)?;
         println!(
-            "{:>14} {:>6} {:>7} {:>6} {:>9.2} {:>7} {:>10.2} {:>12.1} {:>12.4} {:>13.4} {:>14}",
+            "{:>14} {:>6} {:>7} {:>6} {:>9.2} {:>7} {:>8} {:>10.2} {:>12.1} {:>12.4} {:>13.4} {:>14}",
             strain.name(),
             b.tetrahedra,
             b.nodes,
             b.dofs,
             b.simulated,
             b.steps,
+            b.factorizations,
             b.wall,
             b.realtime_factor,
             b.peak_bottom_force,

@@ -85,6 +85,11 @@ pub struct RemeshEvent {
     pub inserted: usize,
     pub nodes_before: usize,
     pub nodes_after: usize,
-    /// Wall time of the remesh + transfer + model rebuild (s).
+    /// Wall time of the whole event (s): locating the instrument vertices
+    /// in the deformed mesh, the remesh, the state transfer, the contacts
+    /// carried over.
     pub wall_time: f64,
+    /// Wall time of the remesh and state transfer alone (s), the span the
+    /// pre-`World` scene driver timed.
+    pub remesh_time: f64,
 }

@@ -18,8 +18,9 @@
 //! The multipliers ℓ are the constraint forces (Eq. 3.28). The method is
 //! L-stable (any step size), first order in the inertial terms, and exact for
 //! the branch stresses when the displacement is piecewise linear in time.
-//! Factorizations are cached per (h, κ, constraint pattern), least recently
-//! used first out, within [`ImplicitSolver::cache_bytes`].
+//! Factorizations are cached per (h, κ, constraint pattern) within
+//! [`ImplicitSolver::cache_bytes`]; one-off steps go first, then the longest
+//! steps, so that the step ladder after each event finds its short steps.
 //!
 //! **Linear algebra.** When every constraint row prescribes one dof (the
 //! trials and scenes), the prescribed dofs are condensed out and the free
@@ -75,6 +76,7 @@ use std::sync::Arc;
 
 mod condensed;
 mod masked;
+mod ordering;
 mod rotation;
 
 /// Per-region step coefficients.
@@ -166,12 +168,12 @@ impl Factor {
     }
 }
 
-/// Factorizations by key, least recently used evicted first, bounded in
-/// bytes and entries.
+/// Factorizations by key, bounded in bytes and entries (eviction order in
+/// [`FactorCache::victim`]).
 #[derive(Default)]
 struct FactorCache {
-    /// (key, factor, last use).
-    entries: Vec<(FactorKey, Arc<Factor>, u64)>,
+    /// (key, factor, last use, number of uses).
+    entries: Vec<(FactorKey, Arc<Factor>, u64, u64)>,
     clock: u64,
 }
 
@@ -179,8 +181,9 @@ impl FactorCache {
     fn get(&mut self, key: &FactorKey) -> Option<Arc<Factor>> {
         self.clock += 1;
         let now = self.clock;
-        self.entries.iter_mut().find(|(k, _, _)| k == key).map(|e| {
+        self.entries.iter_mut().find(|e| e.0 == *key).map(|e| {
             e.2 = now;
+            e.3 += 1;
             e.1.clone()
         })
     }
@@ -189,7 +192,39 @@ impl FactorCache {
         self.entries.iter().map(|e| e.1.bytes()).sum()
     }
 
-    /// Inserts `f`, evicting least recently used entries until the cache
+    /// The entry to evict: (1) of the entries used once (a step that
+    /// landed on an event), the least recently used, the newest entry
+    /// excepted; else (2) of the entries used at most twice (the rungs of
+    /// a step ladder: dt_min, 2 dt_min, …, two steps each), the one of the
+    /// longest step; else (3) the least recently used. A clock restarts its
+    /// ladder at the same sizes after every event, the longest steps last:
+    /// keeping the short rungs makes the next ladder find them, where
+    /// least-recently-used eviction would evict each rung just before it is
+    /// needed again (a cycle longer than the cache misses every time).
+    fn victim(&self) -> usize {
+        let all = 0..self.entries.len();
+        let newest = all
+            .clone()
+            .max_by_key(|&i| self.entries[i].2)
+            .expect("non-empty");
+        if let Some(once) = all
+            .clone()
+            .filter(|&i| i != newest && self.entries[i].3 <= 1)
+            .min_by_key(|&i| self.entries[i].2)
+        {
+            return once;
+        }
+        if let Some(rung) = all
+            .clone()
+            .filter(|&i| self.entries[i].3 <= 2)
+            .max_by_key(|&i| (self.entries[i].0 .0, self.entries[i].2))
+        {
+            return rung;
+        }
+        all.min_by_key(|&i| self.entries[i].2).expect("non-empty")
+    }
+
+    /// Inserts `f`, evicting entries ([`Self::victim`]) until the cache
     /// holds at most `budget` bytes (the new entry is always kept).
     fn insert(&mut self, key: FactorKey, f: Arc<Factor>, budget: usize) {
         self.clock += 1;
@@ -197,24 +232,22 @@ impl FactorCache {
         while !self.entries.is_empty()
             && (self.entries.len() >= CACHE_MAX_ENTRIES || self.bytes() + need > budget)
         {
-            let lru = (0..self.entries.len())
-                .min_by_key(|&i| self.entries[i].2)
-                .expect("non-empty");
-            self.entries.swap_remove(lru);
+            let v = self.victim();
+            self.entries.swap_remove(v);
         }
-        self.entries.push((key, f, self.clock));
+        self.entries.push((key, f, self.clock, 1));
     }
 
     /// Drops the entries whose constraint pattern is not in `keep` (masked
     /// entries, keyed by their rows, are kept).
     fn retain_patterns(&mut self, keep: &[u64]) {
         self.entries
-            .retain(|(k, _, _)| k.2 & MASKED_KEY_BIT != 0 || keep.contains(&k.2));
+            .retain(|(k, ..)| k.2 & MASKED_KEY_BIT != 0 || keep.contains(&k.2));
     }
 
     /// Drops the masked entries built on `base`.
     fn remove_base(&mut self, base: &Arc<MaskedBase>) {
-        self.entries.retain(|(_, f, _)| match &**f {
+        self.entries.retain(|(_, f, ..)| match &**f {
             Factor::Masked { f, .. } => !Arc::ptr_eq(f.base(), base),
             _ => true,
         });
@@ -465,15 +498,23 @@ impl ImplicitSolver {
         coefs: &[RegionCoef],
     ) -> Result<Arc<Factor>, LinalgError> {
         let key = (h.to_bits(), kappa, self.cons_key(cons, model.n_dofs()));
+        let mut promote = false;
         if let Some(f) = self.cache.get(&key) {
-            return Ok(f);
+            match &*f {
+                // a contact set kept for many steps: its own base
+                Factor::Masked { f: m, .. } if m.worth_refactorizing() => promote = true,
+                _ => return Ok(f),
+            }
         }
-        if key.2 & MASKED_KEY_BIT != 0 {
+        if key.2 & MASKED_KEY_BIT != 0 && !promote {
             if let Some(f) = self.masked_update(model, cons, (key.0, kappa)) {
                 let f = Arc::new(f);
                 self.cache.insert(key, f.clone(), self.cache_bytes);
                 return Ok(f);
             }
+        }
+        if promote {
+            self.cache.entries.retain(|e| e.0 != key);
         }
         let id = SMatrix::<f64, D, D>::identity();
         let f = Arc::new(self.build_factor(model, cons, h, |_, el, push| {
@@ -658,26 +699,34 @@ impl ImplicitSolver {
         lu.solve_in_place(&mut rhs);
 
         let du = &rhs[..n];
-        let mut next = state.clone();
-        next.t = t1;
-        for i in 0..n {
-            next.u[i] = state.u[i] + du[i];
-            next.v[i] = du[i] / h;
-        }
-        let mut deps = vec![0.0; nv];
-        let mut dsig = vec![0.0; nv];
+        // the next state written directly (no copy of the state first)
+        let inv_h = 1.0 / h;
+        let mut next = State {
+            t: t1,
+            u: state.u.iter().zip(du).map(|(u, d)| u + d).collect(),
+            v: du.iter().map(|d| d * inv_h).collect(),
+            branch: Vec::with_capacity(state.branch.len()),
+            kappa: state.kappa,
+        };
+        let mut deps = [0.0; 6];
+        let mut dsig = [0.0; 6];
         for (e, el) in model.elements.iter().enumerate() {
             let c = &coefs[el.region];
-            let dh = &model.dhat_flat[el.region];
-            el.cauchy_strain(du, &mut deps);
+            let dh = &model.dhat_flat[el.region][..nv * nv];
+            el.cauchy_strain(du, &mut deps[..nv]);
             for k in 0..nv {
-                dsig[k] = (0..nv).map(|l| dh[k * nv + l] * deps[l]).sum();
+                let row = &dh[k * nv..(k + 1) * nv];
+                dsig[k] = row.iter().zip(&deps[..nv]).map(|(a, b)| a * b).sum();
             }
+            let old = &state.branch[e * 2 * nv..(e + 1) * 2 * nv];
             for i in 0..2 {
-                let s = &mut next.branch[(e * 2 + i) * nv..(e * 2 + i + 1) * nv];
-                for k in 0..nv {
-                    s[k] = c.a[i] * s[k] + c.eb[i] * dsig[k];
-                }
+                let (a, eb) = (c.a[i], c.eb[i]);
+                next.branch.extend(
+                    old[i * nv..(i + 1) * nv]
+                        .iter()
+                        .zip(&dsig[..nv])
+                        .map(|(s, ds)| a * s + eb * ds),
+                );
             }
         }
         let multipliers = rhs[n..].iter().map(|y| -y).collect();

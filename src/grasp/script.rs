@@ -7,8 +7,10 @@
 //! * **grip force** `½ Σ_L |F_L|` over the contact links (N): for two
 //!   opposing pads, the squeeze force; its peak is `peak_grip_force`;
 //! * **lift window**: from the start of the first step whose base motion
-//!   raises the base to the start of the next gripper command (or the end
-//!   of the script);
+//!   raises the base while the hand grasps the object (at least two
+//!   contact links touching it when the step begins) to the start of the
+//!   next gripper command (or the end of the script); a base raised after
+//!   the fingers let go (a retract) is not a lift;
 //! * **held**: in the lift window the object left the table (no table
 //!   contact and its lowest node above the table top by more than
 //!   [`LIFT_CLEARANCE`]) and did not drop (never without finger contact
@@ -352,25 +354,28 @@ pub fn run_grasp(
             .sum::<Vector3<f64>>()
             / ids.len().max(1) as f64
     };
-    // lift window
-    let mut lift: Option<(f64, f64)> = None;
+    // candidate lift windows: every step that raises the base; the first
+    // one that starts with a grasp (two links touching) is the lift
+    let mut candidates: Vec<(f64, f64)> = Vec::new();
     {
         let mut pose = trial.scene.base_pose;
         for (k, s) in trial.script.iter().enumerate() {
             if let Some(b) = &s.base {
                 let to = b.resolve(&pose);
-                if lift.is_none() && to.translation.vector.z > pose.translation.vector.z + 1e-9 {
+                if to.translation.vector.z > pose.translation.vector.z + 1e-9 {
                     let end = trial.script[k + 1..]
                         .iter()
                         .find(|n| n.gripper)
                         .map(|n| n.start)
                         .unwrap_or(trial.duration);
-                    lift = Some((s.start, end));
+                    candidates.push((s.start, end));
                 }
                 pose = to;
             }
         }
     }
+    let mut candidates = candidates.into_iter().peekable();
+    let mut lift: Option<(f64, f64)> = None;
     let mut contacts: Vec<LinkContact> = sim
         .contact_links()
         .iter()
@@ -463,6 +468,20 @@ pub fn run_grasp(
         for (n, _) in sim.finger_contacts() {
             touched[n] = true;
         }
+        if lift.is_none() {
+            if let Some(&(a, b)) = candidates.peek() {
+                if t > a + 1e-12 {
+                    candidates.next();
+                    if w.iter().filter(|x| x.2).count() >= 2 {
+                        lift = Some((a, b));
+                    }
+                } else {
+                    // the relative position at the window's start
+                    let pos = sim.node_positions();
+                    slip0 = Some(centroid(&pos) - finger_point(&sim));
+                }
+            }
+        }
         if let Some((a, b)) = lift {
             if t > a + 1e-12 && t <= b + 1e-12 {
                 let pos = sim.node_positions();
@@ -477,10 +496,6 @@ pub fn run_grasp(
                 if lifted && !any_finger {
                     dropped = true;
                 }
-            } else if t <= a + 1e-12 {
-                // the relative position at the lift's start
-                let pos = sim.node_positions();
-                slip0 = Some(centroid(&pos) - finger_point(&sim));
             }
         }
         if (k + 1) % every == 0 || k + 1 == n_steps {

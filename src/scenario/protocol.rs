@@ -49,6 +49,9 @@ pub struct ProtocolResult<const D: usize> {
     pub residual_top_center: f64,
     /// Number of time steps.
     pub steps: usize,
+    /// Numeric factorizations of step matrices (a new step size, κ or
+    /// constraint pattern each; Newton tangents included).
+    pub factorizations: usize,
     /// Final state.
     pub final_state: State,
 }
@@ -280,6 +283,7 @@ where
         bottom_force_end_of_hold: end_of_hold,
         residual_top_center: residual,
         steps: world.steps(),
+        factorizations: world.factorizations(),
         final_state: state,
     })
 }

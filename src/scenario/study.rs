@@ -814,6 +814,8 @@ pub struct BenchFigures {
     /// simulated / wall.
     pub realtime_factor: f64,
     pub steps: usize,
+    /// Numeric factorizations of step matrices over the run.
+    pub factorizations: usize,
     pub peak_bottom_force: f64,
     pub residual_top_center: f64,
     /// Peak resident set size of the whole process (KiB, VmHWM of
@@ -858,6 +860,7 @@ pub fn bench_3d_slab(
         wall,
         realtime_factor: simulated / wall,
         steps: r.steps,
+        factorizations: r.factorizations,
         peak_bottom_force: r.peak_bottom_force,
         residual_top_center: r.residual_top_center,
         peak_rss_kib: peak_rss_kib(),

@@ -234,8 +234,10 @@ pub struct ContactBench {
     pub fig45_simulated: f64,
     pub fig45_wall: f64,
     pub fig45_realtime_factor: f64,
-    /// Fig. 4.9 scene: wall time of its remeshing step (s) and node counts.
+    /// Fig. 4.9 scene: wall time of its remeshing event (s), of the remesh
+    /// and transfer alone (s), and node counts.
     pub remesh_wall: f64,
+    pub remesh_only_wall: f64,
     pub remesh_nodes_before: usize,
     pub remesh_nodes_after: usize,
     /// Fig. 4.5 scene: mean wall time (s) of one `World::step` during the
@@ -263,6 +265,7 @@ pub fn contact_benchmark(scene_dir: &Path) -> Result<ContactBench, SceneError> {
         fig45_wall: a.result.wall_time,
         fig45_realtime_factor: a.setup.settings.duration / a.result.wall_time.max(1e-12),
         remesh_wall: ev.map(|e| e.wall_time).unwrap_or(f64::NAN),
+        remesh_only_wall: ev.map(|e| e.remesh_time).unwrap_or(f64::NAN),
         remesh_nodes_before: ev.map(|e| e.nodes_before).unwrap_or(0),
         remesh_nodes_after: ev.map(|e| e.nodes_after).unwrap_or(0),
         world_step_wall,

@@ -21,6 +21,9 @@ pub struct RemeshOutcome<const D: usize> {
     pub inserted: Vec<(usize, usize)>,
     /// Number of instrument vertices found inside the object.
     pub points: usize,
+    /// Wall time of the remesh and state transfer alone (s): the part
+    /// after the instrument vertices are located in the deformed mesh.
+    pub remesh_time: f64,
 }
 
 /// Dimension-specific parts of a [`super::World`].
@@ -72,8 +75,11 @@ impl DimOps<2> for Dim<2> {
         if refs.is_empty() {
             return Ok(None);
         }
+        let started = std::time::Instant::now();
         let r = remesh_with_points(model, state, &refs, opts)?;
+        let remesh_time = started.elapsed().as_secs_f64();
         Ok(Some(RemeshOutcome {
+            remesh_time,
             inserted: r.inserted.iter().copied().zip(verts).collect(),
             points: refs.len(),
             model: r.model,

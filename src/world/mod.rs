@@ -1009,6 +1009,7 @@ where
                         nodes_before: before,
                         nodes_after: self.model.mesh.n_nodes(),
                         wall_time: started.elapsed().as_secs_f64(),
+                        remesh_time: r.remesh_time,
                     });
                     if self.onset[ii].is_none() {
                         self.onset[ii] = Some(t1);

@@ -15,7 +15,8 @@
 //! constrained dofs, computed once per constraint pattern: the numbering of
 //! the free dofs, the sparsity of the lower triangle of K_ff (CSC), the
 //! coupling entries (K_fc and the full prescribed rows, CSR), the symbolic
-//! Cholesky analysis (AMD ordering), and a scatter map from each element
+//! Cholesky analysis (AMD ordering, or nested dissection where that fills
+//! less: [`super::ordering`]), and a scatter map from each element
 //! matrix entry to its value slot. A [`CondensedFactor`] then holds only the
 //! numeric Cholesky factor and the coupling values: assembling a new matrix
 //! is one pass over the elements writing into a value array (no triplet
@@ -26,10 +27,12 @@
 
 use super::super::model::FeModel;
 use super::super::ElementData;
+use super::ordering::nested_dissection;
 use crate::fem::ConstraintSet;
 use crate::linalg::LinalgError;
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::llt::factor::LltRegularization;
+use faer::perm::PermRef;
 use faer::sparse::linalg::cholesky::{
     factorize_symbolic_cholesky, CholeskySymbolicParams, LltRef, SymbolicCholesky,
     SymmetricOrdering,
@@ -37,6 +40,10 @@ use faer::sparse::linalg::cholesky::{
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
 use faer::{Conj, Par, Side};
 use std::sync::Arc;
+
+/// Free dofs from which nested dissection is tried next to AMD (below it
+/// the analysis costs more than the fill it saves).
+const ND_MIN_DOFS: usize = 2000;
 
 /// Marks an element-matrix entry that has no slot (upper triangle of K_ff).
 const NO_SLOT: u32 = u32::MAX;
@@ -73,6 +80,10 @@ pub(crate) struct CondensedPattern {
     pub(super) mass_map: Vec<(u32, f64)>,
     /// Symbolic Cholesky analysis of K_ff.
     pub(super) symbolic: SymbolicCholesky<usize>,
+    /// Factor entries with the AMD ordering and, when it was tried, with
+    /// nested dissection; the smaller is used (read by the ordering tests).
+    #[cfg_attr(not(test), allow(dead_code))]
+    pub(super) fill: (usize, Option<usize>),
 }
 
 impl CondensedPattern {
@@ -210,13 +221,37 @@ impl CondensedPattern {
             })
             .collect();
         let sym = SymbolicSparseColMatRef::new_checked(nf, nf, &col_ptr, None, &row_idx);
-        let symbolic = factorize_symbolic_cholesky(
-            sym,
-            Side::Lower,
-            SymmetricOrdering::Amd,
-            CholeskySymbolicParams::default(),
-        )
-        .map_err(|e| LinalgError::Factorization(format!("{e:?}")))?;
+        let analyse = |ordering| {
+            factorize_symbolic_cholesky(
+                sym,
+                Side::Lower,
+                ordering,
+                CholeskySymbolicParams::default(),
+            )
+            .map_err(|e| LinalgError::Factorization(format!("{e:?}")))
+        };
+        let mut symbolic = analyse(SymmetricOrdering::Amd)?;
+        let mut fill = (symbolic.len_val(), None);
+        if nf >= ND_MIN_DOFS {
+            // nested dissection where it stores fewer entries (ordering.rs)
+            let fwd = nested_dissection(model, &free, nf);
+            let mut inv = vec![0usize; nf];
+            for (k, &f) in fwd.iter().enumerate() {
+                inv[f] = k;
+            }
+            let nd = analyse(SymmetricOrdering::Custom(PermRef::new_checked(
+                &fwd, &inv, nf,
+            )))?;
+            fill.1 = Some(nd.len_val());
+            log::debug!(
+                "{nf} free dofs: factor entries {} by AMD, {} by nested dissection",
+                fill.0,
+                nd.len_val()
+            );
+            if nd.len_val() < symbolic.len_val() {
+                symbolic = nd;
+            }
+        }
         Ok(Some(Self {
             pattern_id: cons.pattern_id(),
             n,
@@ -233,6 +268,7 @@ impl CondensedPattern {
             per_element,
             mass_map,
             symbolic,
+            fill,
         }))
     }
 

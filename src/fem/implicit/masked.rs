@@ -45,6 +45,7 @@ use crate::fem::ConstraintSet;
 use crate::linalg::LinalgError;
 use nalgebra::{DMatrix, DVector};
 use std::collections::HashMap;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 
 /// The prescribed dofs of a constraint set whose rows are each one distinct
@@ -98,6 +99,10 @@ pub(crate) const MASKED_KEY_BIT: u64 = 1 << 63;
 
 /// Most responses kept per base.
 const MAX_RESPONSES: usize = 512;
+
+/// Changed-dof solves after which a kept update is refactorized as a base
+/// ([`MaskedFactor::worth_refactorizing`]).
+const PROMOTE_WORK: usize = 8000;
 
 /// Base response of one changed dof: the displacement (n) and the
 /// reactions at the base's prescribed dofs (n, 0 elsewhere).
@@ -331,6 +336,8 @@ pub(crate) struct MaskedFactor {
     responses: Vec<Arc<Response>>,
     /// LU of the k × k system.
     schur: Option<nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn>>,
+    /// Solves made with it (for [`Self::worth_refactorizing`]).
+    uses: AtomicUsize,
 }
 
 impl MaskedFactor {
@@ -363,6 +370,7 @@ impl MaskedFactor {
             changed,
             responses,
             schur,
+            uses: AtomicUsize::new(0),
         })
     }
 
@@ -374,7 +382,23 @@ impl MaskedFactor {
             changed: Vec::new(),
             responses: Vec::new(),
             schur: None,
+            uses: AtomicUsize::new(0),
         }
+    }
+
+    /// Counts one more use and says whether the updates it has cost
+    /// (k changed dofs: k response columns added per solve) now exceed
+    /// about one factorization: after `PROMOTE_WORK / k` uses (each use
+    /// reads k · n response entries, about as much as the factor itself
+    /// when k ≈ 100). A contact set kept that long is then factorized as a
+    /// base of its own.
+    pub fn worth_refactorizing(&self) -> bool {
+        let k = self.changed.len();
+        if k == 0 {
+            return false;
+        }
+        let uses = self.uses.fetch_add(1, Ordering::Relaxed) + 1;
+        uses * k >= PROMOTE_WORK
     }
 
     pub fn base(&self) -> &Arc<MaskedBase> {
