@@ -103,6 +103,41 @@ fn rest(m: &FeModel<3>) -> State {
     State::rest(m.n_dofs(), m.n_elements(), FeModel::<3>::NV)
 }
 
+/// The 4 × 2 × 2-cell slab of the constraint-set tests, with its bottom
+/// and top node sets.
+fn contact_slab() -> (FeModel<3>, Vec<usize>, Vec<usize>) {
+    let m = slab_3d(
+        [0.02, 0.01, 0.02],
+        0.005,
+        [4, 2, 2],
+        sweets1(),
+        StrainMeasure::Cauchy,
+    )
+    .unwrap();
+    let bottom = m.mesh.node_set("bottom").to_vec();
+    let top = m.mesh.node_set("top").to_vec();
+    (m, bottom, top)
+}
+
+/// Bottom nodes fixed; `contact` nodes held sideways with their vertical
+/// displacement following `z` (a contact-like constraint set).
+fn contact_constraints(bottom: &[usize], contact: &[usize], z: Trajectory) -> ConstraintSet {
+    let mut cons = ConstraintSet::new();
+    let gb = cons.group("bottom");
+    let gc = cons.group("contact");
+    for &nd in bottom {
+        for k in 0..3 {
+            cons.prescribe(nd * 3 + k, Trajectory::constant(0.0), gb);
+        }
+    }
+    for &nd in contact {
+        cons.prescribe(nd * 3, Trajectory::constant(0.0), gc);
+        cons.prescribe(nd * 3 + 1, Trajectory::constant(0.0), gc);
+        cons.prescribe(nd * 3 + 2, z.clone(), gc);
+    }
+    cons
+}
+
 /// Full Newton (fresh tangent every iteration, no chord iterations) is the
 /// reference; modified Newton with the same tight tolerance must agree to
 /// 1e-9 relative in displacements, branch stresses and constraint forces
@@ -343,17 +378,8 @@ fn report_residual_describes_the_returned_state() {
 /// relative, with fewer factorizations than constraint sets.
 #[test]
 fn stable_structure_with_updates_matches_condensed() {
-    let m = slab_3d(
-        [0.02, 0.01, 0.02],
-        0.005,
-        [4, 2, 2],
-        sweets1(),
-        StrainMeasure::Cauchy,
-    )
-    .unwrap();
+    let (m, bottom, top) = contact_slab();
     let n = m.n_dofs();
-    let bottom: Vec<usize> = m.mesh.node_set("bottom").to_vec();
-    let top: Vec<usize> = m.mesh.node_set("top").to_vec();
     assert!(top.len() >= 12, "{} top nodes", top.len());
     // step i: the top nodes in contact (pressed down, held sideways)
     let hs = [
@@ -372,21 +398,8 @@ fn stable_structure_with_updates_matches_condensed() {
         t
     };
     let cons_at = |i: usize| -> ConstraintSet {
-        let mut cons = ConstraintSet::new();
-        let gb = cons.group("bottom");
-        let gc = cons.group("contact");
-        for &nd in &bottom {
-            for k in 0..3 {
-                cons.prescribe(nd * 3 + k, Trajectory::constant(0.0), gb);
-            }
-        }
         let t1: f64 = hs[..=i].iter().sum();
-        for &nd in &touching(i) {
-            cons.prescribe(nd * 3, Trajectory::constant(0.0), gc);
-            cons.prescribe(nd * 3 + 1, Trajectory::constant(0.0), gc);
-            cons.prescribe(nd * 3 + 2, Trajectory::constant(-0.01 * t1), gc);
-        }
-        cons
+        contact_constraints(&bottom, &touching(i), Trajectory::constant(-0.01 * t1))
     };
     let mut gravity = vec![0.0; n];
     for d in (2..n).step_by(3) {
@@ -477,34 +490,10 @@ fn bounded_cache_keeps_the_short_steps_of_a_replayed_ladder() {
 /// not early, and the results stay those of the condensed path.
 #[test]
 fn kept_update_is_refactorized_once_it_has_cost_a_factorization() {
-    let m = slab_3d(
-        [0.02, 0.01, 0.02],
-        0.005,
-        [4, 2, 2],
-        sweets1(),
-        StrainMeasure::Cauchy,
-    )
-    .unwrap();
-    let bottom: Vec<usize> = m.mesh.node_set("bottom").to_vec();
-    let top: Vec<usize> = m.mesh.node_set("top").to_vec();
-    let cons_with = |contact: &[usize]| -> ConstraintSet {
-        let mut cons = ConstraintSet::new();
-        let gb = cons.group("bottom");
-        let gc = cons.group("contact");
-        for &nd in &bottom {
-            for k in 0..3 {
-                cons.prescribe(nd * 3 + k, Trajectory::constant(0.0), gb);
-            }
-        }
-        for &nd in contact {
-            cons.prescribe(nd * 3, Trajectory::constant(0.0), gc);
-            cons.prescribe(nd * 3 + 1, Trajectory::constant(0.0), gc);
-            cons.prescribe(nd * 3 + 2, Trajectory::ramp_hold(0.0, -1e-3, 0.0, 1.0), gc);
-        }
-        cons
-    };
-    let free = cons_with(&[]);
-    let held = cons_with(&top[..4]); // 12 dofs from the base
+    let (m, bottom, top) = contact_slab();
+    let press = Trajectory::ramp_hold(0.0, -1e-3, 0.0, 1.0);
+    let free = contact_constraints(&bottom, &[], press.clone());
+    let held = contact_constraints(&bottom, &top[..4], press); // 12 dofs from the base
     let n = m.n_dofs();
     let mut gravity = vec![0.0; n];
     for d in (2..n).step_by(3) {

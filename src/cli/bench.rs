@@ -130,6 +130,14 @@ pub fn run(plan: BenchPlan) -> Result<()> {
                 t.wall_time,
                 t.real_time_factor()
             );
+            println!(
+                "  {:<12} World::step of the object: {:.1} us mean, {:.1} us without contact changes ({} of {} steps)",
+                "",
+                t.world_step * 1e6,
+                t.world_step_quiet * 1e6,
+                t.world_steps_quiet,
+                t.steps
+            );
         }
     }
     if let Some(dt) = plan.rapier_dt {

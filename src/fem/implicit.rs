@@ -705,7 +705,7 @@ impl ImplicitSolver {
             t: t1,
             u: state.u.iter().zip(du).map(|(u, d)| u + d).collect(),
             v: du.iter().map(|d| d * inv_h).collect(),
-            branch: Vec::with_capacity(state.branch.len()),
+            branch: vec![0.0; state.branch.len()],
             kappa: state.kappa,
         };
         let mut deps = [0.0; 6];
@@ -719,14 +719,12 @@ impl ImplicitSolver {
                 dsig[k] = row.iter().zip(&deps[..nv]).map(|(a, b)| a * b).sum();
             }
             let old = &state.branch[e * 2 * nv..(e + 1) * 2 * nv];
+            let new = &mut next.branch[e * 2 * nv..(e + 1) * 2 * nv];
             for i in 0..2 {
                 let (a, eb) = (c.a[i], c.eb[i]);
-                next.branch.extend(
-                    old[i * nv..(i + 1) * nv]
-                        .iter()
-                        .zip(&dsig[..nv])
-                        .map(|(s, ds)| a * s + eb * ds),
-                );
+                for k in 0..nv {
+                    new[i * nv + k] = a * old[i * nv + k] + eb * dsig[k];
+                }
             }
         }
         let multipliers = rhs[n..].iter().map(|y| -y).collect();

@@ -18,6 +18,13 @@ pub struct GraspTiming {
     pub duration: f64,
     /// Median wall time (s).
     pub wall_time: f64,
+    /// Mean wall time (s) of one `World::step` of the object without a
+    /// contact onset or loss, and the number of such steps (the run of
+    /// the median wall time).
+    pub world_step_quiet: f64,
+    pub world_steps_quiet: usize,
+    /// Mean wall time (s) of one `World::step`, every step.
+    pub world_step: f64,
 }
 
 impl GraspTiming {
@@ -30,15 +37,13 @@ impl GraspTiming {
 /// Times `path` `repeat` (≥ 1) times.
 pub fn time_grasp_trial(path: &Path, repeat: usize) -> Result<GraspTiming, GraspError> {
     let trial = load_grasp_trial(path)?;
-    let mut walls = Vec::new();
-    let mut last = None;
+    let mut runs = Vec::new();
     for _ in 0..repeat.max(1) {
-        let r = run_grasp(&trial, &mut (), |_| {})?;
-        walls.push(r.wall_time);
-        last = Some(r);
+        runs.push(run_grasp(&trial, &mut (), |_| {})?);
     }
-    walls.sort_by(f64::total_cmp);
-    let r = last.expect("at least one run");
+    runs.sort_by(|a, b| a.wall_time.total_cmp(&b.wall_time));
+    let r = &runs[runs.len() / 2];
+    let w = r.world_step_time;
     Ok(GraspTiming {
         name: trial.config.name.clone(),
         dimension: r.dimension,
@@ -46,6 +51,9 @@ pub fn time_grasp_trial(path: &Path, repeat: usize) -> Result<GraspTiming, Grasp
         elements: r.n_elements,
         steps: r.steps,
         duration: r.duration,
-        wall_time: walls[walls.len() / 2],
+        wall_time: r.wall_time,
+        world_step_quiet: w.quiet_mean(),
+        world_steps_quiet: w.quiet_steps,
+        world_step: w.total / w.steps.max(1) as f64,
     })
 }

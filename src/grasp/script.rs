@@ -295,6 +295,8 @@ pub struct GraspRun {
     pub dt: f64,
     pub duration: f64,
     pub wall_time: f64,
+    /// Of which in the object's `World::step`.
+    pub world_step_time: super::sim::WorldStepTime,
     pub object_mass: f64,
     pub n_nodes: usize,
     pub n_elements: usize,
@@ -547,6 +549,7 @@ pub fn run_grasp(
         dt,
         duration: trial.duration,
         wall_time: started.elapsed().as_secs_f64(),
+        world_step_time: sim.world_step_time(),
         object_mass: sim.object_mass(),
         n_nodes: sim.node_positions().len(),
         n_elements: match (sim.world_2d(), sim.world_3d()) {

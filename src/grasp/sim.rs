@@ -120,6 +120,36 @@ pub struct GraspSim {
     stiffness: Vec<Option<Matrix3<f64>>>,
     last_normal: Vec<Option<(f64, f64)>>,
     steps: usize,
+    /// Wall time of the object's `World::step` calls (s): all of them, and
+    /// those without a contact onset or loss (count, total).
+    world_time: WorldStepTime,
+}
+
+/// Wall time spent in the object's `World::step` (for benchmarks).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct WorldStepTime {
+    /// Steps and their total wall time (s).
+    pub steps: usize,
+    pub total: f64,
+    /// Steps without a contact onset or loss, and their total (s).
+    pub quiet_steps: usize,
+    pub quiet_total: f64,
+}
+
+impl WorldStepTime {
+    fn add(&mut self, seconds: f64, quiet: bool) {
+        self.steps += 1;
+        self.total += seconds;
+        if quiet {
+            self.quiet_steps += 1;
+            self.quiet_total += seconds;
+        }
+    }
+
+    /// Mean wall time (s) of a step without contact changes (NaN if none).
+    pub fn quiet_mean(&self) -> f64 {
+        self.quiet_total / self.quiet_steps as f64
+    }
 }
 
 const _: () = {
@@ -278,6 +308,7 @@ impl GraspSim {
             stiffness: vec![None; nl],
             last_normal: vec![None; nl],
             steps: 0,
+            world_time: WorldStepTime::default(),
             scene: scene.clone(),
         };
         sim.apply_friction()?;
@@ -446,7 +477,10 @@ impl GraspSim {
                     )?;
                     poses.push((i, p));
                 }
+                let started = std::time::Instant::now();
                 let out = world.step(h, &StepInputs { poses, t_end: None })?;
+                self.world_time
+                    .add(started.elapsed().as_secs_f64(), out.events.is_empty());
                 for (i, w) in out.wrenches.iter().enumerate() {
                     let p_i = world.pose(i, out.t).p_WI;
                     let (f, m) = world_wrench_2d(plane, &w.force, w.moment.z, &p_i);
@@ -467,7 +501,10 @@ impl GraspSim {
                         ),
                     ));
                 }
+                let started = std::time::Instant::now();
                 let out = world.step(h, &StepInputs { poses, t_end: None })?;
+                self.world_time
+                    .add(started.elapsed().as_secs_f64(), out.events.is_empty());
                 for (i, w) in out.wrenches.iter().enumerate() {
                     let p_i = world.pose(i, out.t).p_WI;
                     let (f, m) = world_wrench_3d(&w.force, &w.moment, &p_i);
@@ -524,6 +561,11 @@ impl GraspSim {
     /// Steps taken since the start.
     pub fn steps(&self) -> usize {
         self.steps
+    }
+
+    /// Wall time spent in the object's `World::step` so far.
+    pub fn world_step_time(&self) -> WorldStepTime {
+        self.world_time
     }
 
     fn per_joint(&self, v: &[f64]) -> Vec<f64> {
