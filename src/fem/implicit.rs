@@ -119,6 +119,62 @@ fn region_coefs(
         .collect()
 }
 
+/// The state at the end of a linear (Cauchy) step of `h` from `state`
+/// whose displacement increment is `du`: u + Δu, v = Δu/h, and the exact
+/// exponential branch update σ_i ← a_i σ_i + E_i b_i D̂ ε(Δu) per element
+/// (the step's Eq. 3.30 history terms, `coefs` of [`region_coefs`]).
+/// Linear in (state, Δu), which is what lets contact steps superpose
+/// displacements alone and rebuild the branches once.
+fn linear_next_state<const D: usize>(
+    model: &FeModel<D>,
+    state: &State,
+    du: &[f64],
+    h: f64,
+    coefs: &[RegionCoef],
+) -> State {
+    let nv = FeModel::<D>::NV;
+    let inv_h = 1.0 / h;
+    let mut next = State {
+        t: state.t + h,
+        u: state.u.iter().zip(du).map(|(u, d)| u + d).collect(),
+        v: du.iter().map(|d| d * inv_h).collect(),
+        branch: vec![0.0; state.branch.len()],
+        kappa: state.kappa,
+    };
+    let mut deps = [0.0; 6];
+    let mut dsig = [0.0; 6];
+    for (e, el) in model.elements.iter().enumerate() {
+        let c = &coefs[el.region];
+        let dh = &model.dhat_flat[el.region][..nv * nv];
+        el.cauchy_strain(du, &mut deps[..nv]);
+        for k in 0..nv {
+            let row = &dh[k * nv..(k + 1) * nv];
+            dsig[k] = row.iter().zip(&deps[..nv]).map(|(a, b)| a * b).sum();
+        }
+        let old = &state.branch[e * 2 * nv..(e + 1) * 2 * nv];
+        let new = &mut next.branch[e * 2 * nv..(e + 1) * 2 * nv];
+        for i in 0..2 {
+            let (a, eb) = (c.a[i], c.eb[i]);
+            for k in 0..nv {
+                new[i * nv + k] = a * old[i * nv + k] + eb * dsig[k];
+            }
+        }
+    }
+    next
+}
+
+/// [`linear_next_state`] with the coefficients of `model`'s materials at
+/// (h, κ of `state`), for the contact superposition of `crate::world`.
+pub(crate) fn linear_state_after<const D: usize>(
+    model: &FeModel<D>,
+    state: &State,
+    du: &[f64],
+    h: f64,
+) -> State {
+    let coefs = region_coefs(&model.materials, h, state.kappa);
+    linear_next_state(model, state, du, h, &coefs)
+}
+
 /// Cache key of a step matrix: (h bits, κ, constraint pattern id).
 type FactorKey = (u64, Kappa, u64);
 
@@ -698,35 +754,7 @@ impl ImplicitSolver {
         }
         lu.solve_in_place(&mut rhs);
 
-        let du = &rhs[..n];
-        // the next state written directly (no copy of the state first)
-        let inv_h = 1.0 / h;
-        let mut next = State {
-            t: t1,
-            u: state.u.iter().zip(du).map(|(u, d)| u + d).collect(),
-            v: du.iter().map(|d| d * inv_h).collect(),
-            branch: vec![0.0; state.branch.len()],
-            kappa: state.kappa,
-        };
-        let mut deps = [0.0; 6];
-        let mut dsig = [0.0; 6];
-        for (e, el) in model.elements.iter().enumerate() {
-            let c = &coefs[el.region];
-            let dh = &model.dhat_flat[el.region][..nv * nv];
-            el.cauchy_strain(du, &mut deps[..nv]);
-            for k in 0..nv {
-                let row = &dh[k * nv..(k + 1) * nv];
-                dsig[k] = row.iter().zip(&deps[..nv]).map(|(a, b)| a * b).sum();
-            }
-            let old = &state.branch[e * 2 * nv..(e + 1) * 2 * nv];
-            let new = &mut next.branch[e * 2 * nv..(e + 1) * 2 * nv];
-            for i in 0..2 {
-                let (a, eb) = (c.a[i], c.eb[i]);
-                for k in 0..nv {
-                    new[i * nv + k] = a * old[i * nv + k] + eb * dsig[k];
-                }
-            }
-        }
+        let next = linear_next_state(model, state, &rhs[..n], h, &coefs);
         let multipliers = rhs[n..].iter().map(|y| -y).collect();
         Ok((
             next,

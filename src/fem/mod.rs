@@ -19,6 +19,7 @@ pub mod voigt;
 pub use constraints::{ConstraintRow, ConstraintSet, Trajectory};
 pub use element::ElementData;
 pub use explicit::Rk4Solver;
+pub(crate) use implicit::linear_state_after;
 pub use implicit::{ImplicitSolver, NewtonOptions};
 pub use model::{FeModel, MassLumping, ModelError, ModelOptions, StrainMeasure};
 pub use state::{State, StepReport};

@@ -11,10 +11,12 @@
 //! (u, v, branch stresses and base multipliers all superpose). λ solves the
 //! small dense system Σ_j z_j[d_i] λ_j = b_i(t_{n+1}) − u⁰[d_i] (the Schur
 //! complement A K⁻¹ Aᵀ of the contact rows) and λ_j is the contact force on
-//! dof d_j (N). This is exactly the KKT solution with the contact rows
+//! dof d_j (N). Only the displacements (and base multipliers) of x⁰ and z_j
+//! are combined: v = Δu/h and the branch update are linear in Δu, so the
+//! next state is rebuilt from the total Δu in one element pass. This is exactly the KKT solution with the contact rows
 //! added. Unit responses are cached per (h, κ, base pattern).
 
-use crate::fem::{ConstraintSet, FeModel, ImplicitSolver, State};
+use crate::fem::{linear_state_after, ConstraintSet, FeModel, ImplicitSolver, State};
 use crate::linalg::LinalgError;
 use crate::material::Kappa;
 use std::collections::HashMap;
@@ -23,7 +25,30 @@ use std::collections::HashMap;
 #[derive(Default)]
 pub(crate) struct Superposition {
     key: Option<(u64, Kappa, u64)>,
-    resp: HashMap<usize, (State, Vec<f64>)>,
+    /// The factorized Schur complement of the last contact rows (their
+    /// terms and force terms), reused while they stay the same (a hold).
+    schur: Option<(RowTerms, ForceTerms, SchurFactor)>,
+    /// Per dof: the displacement response z_d.u and base multipliers.
+    resp: HashMap<usize, (Vec<f64>, Vec<f64>)>,
+}
+
+type RowTerms = Vec<Vec<(usize, f64)>>;
+type ForceTerms = Vec<Option<Vec<(usize, f64)>>>;
+
+/// Factorized Schur complement S of the contact rows: Cholesky when S is
+/// symmetric (no slipping row), else LU.
+enum SchurFactor {
+    Cholesky(nalgebra::Cholesky<f64, nalgebra::Dyn>),
+    Lu(nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn>),
+}
+
+impl SchurFactor {
+    fn solve(&self, rhs: &nalgebra::DVector<f64>) -> Option<nalgebra::DVector<f64>> {
+        match self {
+            SchurFactor::Cholesky(c) => Some(c.solve(rhs)),
+            SchurFactor::Lu(lu) => lu.solve(rhs),
+        }
+    }
 }
 
 /// (next state, base multipliers, contact multipliers λ).
@@ -33,6 +58,7 @@ impl Superposition {
     pub fn reset(&mut self) {
         self.key = None;
         self.resp.clear();
+        self.schur = None;
     }
 
     /// The step with the contact rows `(terms, b(t_{n+1}))`, each
@@ -67,6 +93,7 @@ impl Superposition {
         let key = (h.to_bits(), state.kappa, base.pattern_id());
         if self.key != Some(key) {
             self.resp.clear();
+            self.schur = None;
             self.key = Some(key);
         }
         let n = model.n_dofs();
@@ -98,7 +125,7 @@ impl Superposition {
                 let mut f = vec![0.0; n];
                 f[d] = 1.0;
                 let (z, rep) = solver.step(model, base, &zero, h, &f)?;
-                slot.insert((z, rep.multipliers));
+                slot.insert((z.u, rep.multipliers));
             }
         }
         // next = x0 + Σ_d coef[d]·z_d over the distinct dofs d of the loads
@@ -112,47 +139,67 @@ impl Superposition {
         let m = rows.len();
         let mut lam_out = Vec::new();
         if m > 0 {
-            let mut sm = nalgebra::DMatrix::<f64>::zeros(m, m);
-            let mut rhs = nalgebra::DVector::<f64>::zeros(m);
-            for j in 0..m {
-                // the responses of row j's force terms, looked up once
-                let tj: Vec<(&[f64], f64)> = force_terms(j)
-                    .iter()
-                    .map(|&(dj, cj)| (self.resp[&dj].0.u.as_slice(), cj))
-                    .collect();
-                for (i, (ti, _)) in rows.iter().enumerate() {
-                    let mut s = 0.0;
-                    for &(zu, cj) in &tj {
-                        for &(di, ci) in ti {
-                            s += ci * cj * zu[di];
+            let same_rows = self.schur.as_ref().is_some_and(|(terms, forces, _)| {
+                terms.len() == m
+                    && terms.iter().zip(rows).all(|(a, (b, _))| a == b)
+                    && forces.len() == row_forces.len()
+                    && forces.iter().zip(row_forces).all(|(a, b)| a == b)
+            });
+            if !same_rows {
+                let mut sm = nalgebra::DMatrix::<f64>::zeros(m, m);
+                for j in 0..m {
+                    // the responses of row j's force terms, looked up once
+                    let tj: Vec<(&[f64], f64)> = force_terms(j)
+                        .iter()
+                        .map(|&(dj, cj)| (self.resp[&dj].0.as_slice(), cj))
+                        .collect();
+                    for (i, (ti, _)) in rows.iter().enumerate() {
+                        let mut s = 0.0;
+                        for &(zu, cj) in &tj {
+                            for &(di, ci) in ti {
+                                s += ci * cj * zu[di];
+                            }
                         }
+                        sm[(i, j)] = s;
                     }
-                    sm[(i, j)] = s;
                 }
+                let chol = if symmetric {
+                    sm.clone().cholesky()
+                } else {
+                    None
+                };
+                let factor = match chol {
+                    Some(c) => SchurFactor::Cholesky(c),
+                    None => SchurFactor::Lu(sm.lu()),
+                };
+                self.schur = Some((
+                    rows.iter().map(|(t, _)| t.clone()).collect(),
+                    row_forces.to_vec(),
+                    factor,
+                ));
             }
+            let mut rhs = nalgebra::DVector::<f64>::zeros(m);
             // the rows' values after the loads alone
             for (i, (ti, b)) in rows.iter().enumerate() {
                 let mut a = 0.0;
                 for &(di, ci) in ti {
                     let mut u = x0.u[di];
                     for (&d, &f) in &coef {
-                        u += f * self.resp[&d].0.u[di];
+                        u += f * self.resp[&d].0[di];
                     }
                     a += ci * u;
                 }
                 rhs[i] = b - a;
             }
-            let chol = if symmetric {
-                sm.clone().cholesky()
-            } else {
-                None
-            };
-            let lam = match chol {
-                Some(c) => c.solve(&rhs),
-                None => sm.lu().solve(&rhs).ok_or(LinalgError::Factorization(
+            let lam = self
+                .schur
+                .as_ref()
+                .expect("factorized above")
+                .2
+                .solve(&rhs)
+                .ok_or(LinalgError::Factorization(
                     "singular contact Schur complement (a node constrained twice?)".into(),
-                ))?,
-            };
+                ))?;
             for j in 0..m {
                 for &(dj, cj) in force_terms(j) {
                     *coef.entry(dj).or_insert(0.0) += lam[j] * cj;
@@ -160,21 +207,22 @@ impl Superposition {
             }
             lam_out = lam.iter().copied().collect();
         }
-        let mut next = x0.clone();
+        // displacements superpose; velocities and branch stresses are
+        // linear in Δu, so they are rebuilt once from the total Δu
+        // (fem::implicit::linear_state_after) rather than superposed per
+        // response
+        let mut du: Vec<f64> = x0.u.iter().zip(&state.u).map(|(a, b)| a - b).collect();
         let mut mult = m0.to_vec();
         for (d, &l) in &coef {
-            let (z, zm) = &self.resp[d];
-            for k in 0..n {
-                next.u[k] += l * z.u[k];
-                next.v[k] += l * z.v[k];
-            }
-            for (a, b) in next.branch.iter_mut().zip(&z.branch) {
+            let (zu, zm) = &self.resp[d];
+            for (a, b) in du.iter_mut().zip(zu) {
                 *a += l * b;
             }
             for (a, b) in mult.iter_mut().zip(zm) {
                 *a += l * b;
             }
         }
+        let next = linear_state_after(model, state, &du, h);
         Ok((next, mult, lam_out))
     }
 }
