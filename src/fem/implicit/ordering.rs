@@ -30,8 +30,9 @@ pub(crate) fn nested_dissection<const D: usize>(
     let n_nodes = model.mesh.n_nodes();
     // node adjacency (shared element), compressed
     let mut deg = vec![0usize; n_nodes + 1];
+    // `ElementData::nodes` has room for 4; a simplex uses the first D + 1
     for el in &model.elements {
-        for &a in &el.nodes {
+        for &a in &el.nodes[..=D] {
             deg[a + 1] += D;
         }
     }
@@ -41,8 +42,8 @@ pub(crate) fn nested_dissection<const D: usize>(
     let mut fill = deg.clone();
     let mut adj = vec![0usize; deg[n_nodes]];
     for el in &model.elements {
-        for &a in &el.nodes {
-            for &b in &el.nodes {
+        for &a in &el.nodes[..=D] {
+            for &b in &el.nodes[..=D] {
                 if a != b {
                     adj[fill[a]] = b;
                     fill[a] += 1;
@@ -147,10 +148,34 @@ mod tests {
         (model, cons)
     }
 
-    /// Every free dof is numbered exactly once; the prescribed ones not.
-    #[test]
-    fn nested_dissection_is_a_permutation_of_the_free_dofs() {
-        let (model, cons) = block();
+    /// A 2D rectangle of 40 × 30 cells (2,460 free dofs with the bottom
+    /// fixed), bottom fixed: triangles use three of the four node slots of
+    /// `ElementData`.
+    fn rectangle() -> (FeModel<2>, ConstraintSet) {
+        let mesh = crate::mesh::structured::rectangle(
+            0.04,
+            0.03,
+            40,
+            30,
+            crate::mesh::structured::DiagonalPattern::default(),
+        )
+        .unwrap();
+        let mat = MaterialPresets::shipped()
+            .get("sweets-1-dual")
+            .unwrap()
+            .params;
+        let model = FeModel::new(mesh, vec![mat], vec![1250.0], ModelOptions::default()).unwrap();
+        let mut cons = ConstraintSet::new();
+        let g = cons.group("bottom");
+        for &nd in model.mesh.node_set("bottom") {
+            for k in 0..2 {
+                cons.prescribe(nd * 2 + k, Trajectory::constant(0.0), g);
+            }
+        }
+        (model, cons)
+    }
+
+    fn check_permutation<const D: usize>(model: &FeModel<D>, cons: &ConstraintSet) {
         let n = model.n_dofs();
         let mut free = vec![usize::MAX; n];
         let prescribed: std::collections::HashSet<usize> =
@@ -162,13 +187,35 @@ mod tests {
                 nf += 1;
             }
         }
-        let perm = nested_dissection(&model, &free, nf);
+        let perm = nested_dissection(model, &free, nf);
         assert_eq!(perm.len(), nf);
         let mut seen = vec![false; nf];
         for &f in &perm {
             assert!(f < nf && !seen[f], "free dof {f} twice or out of range");
             seen[f] = true;
         }
+    }
+
+    /// Every free dof is numbered exactly once; the prescribed ones not
+    /// (tetrahedra and triangles).
+    #[test]
+    fn nested_dissection_is_a_permutation_of_the_free_dofs() {
+        let (model, cons) = block();
+        check_permutation(&model, &cons);
+        let (model, cons) = rectangle();
+        check_permutation(&model, &cons);
+    }
+
+    /// A 2D pattern above the threshold analyses both orderings and keeps
+    /// the smaller factor (this once indexed past the triangles' nodes).
+    #[test]
+    fn two_dimensional_pattern_keeps_the_smaller_factor() {
+        let (model, cons) = rectangle();
+        let p = CondensedPattern::new(&model, &cons).unwrap().unwrap();
+        let (amd, nd) = p.fill;
+        let nd = nd.expect("tried above ND_MIN_DOFS");
+        println!("2D factor entries: AMD {amd}, nested dissection {nd}");
+        assert_eq!(p.symbolic.len_val(), nd.min(amd));
     }
 
     /// On a structured tetrahedral block, nested dissection (whose fill is
