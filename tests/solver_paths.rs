@@ -119,6 +119,13 @@ fn contact_slab() -> (FeModel<3>, Vec<usize>, Vec<usize>) {
     (m, bottom, top)
 }
 
+/// A small downward load (−1 mN) on every z dof of `n` dofs.
+fn small_gravity(n: usize) -> Vec<f64> {
+    (0..n)
+        .map(|d| if d % 3 == 2 { -1e-3 } else { 0.0 })
+        .collect()
+}
+
 /// Bottom nodes fixed; `contact` nodes held sideways with their vertical
 /// displacement following `z` (a contact-like constraint set).
 fn contact_constraints(bottom: &[usize], contact: &[usize], z: Trajectory) -> ConstraintSet {
@@ -401,10 +408,7 @@ fn stable_structure_with_updates_matches_condensed() {
         let t1: f64 = hs[..=i].iter().sum();
         contact_constraints(&bottom, &touching(i), Trajectory::constant(-0.01 * t1))
     };
-    let mut gravity = vec![0.0; n];
-    for d in (2..n).step_by(3) {
-        gravity[d] = -1e-3;
-    }
+    let gravity = small_gravity(n);
     let mut reference = ImplicitSolver::new();
     let mut stable = ImplicitSolver::new();
     stable.stable_structure = true;
@@ -495,10 +499,7 @@ fn kept_update_is_refactorized_once_it_has_cost_a_factorization() {
     let free = contact_constraints(&bottom, &[], press.clone());
     let held = contact_constraints(&bottom, &top[..4], press); // 12 dofs from the base
     let n = m.n_dofs();
-    let mut gravity = vec![0.0; n];
-    for d in (2..n).step_by(3) {
-        gravity[d] = -1e-3;
-    }
+    let gravity = small_gravity(n);
     let mut reference = ImplicitSolver::new();
     let mut stable = ImplicitSolver::new();
     stable.stable_structure = true;

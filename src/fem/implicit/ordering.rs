@@ -129,10 +129,8 @@ mod tests {
     use crate::material::MaterialPresets;
     use crate::mesh::box3d::box_tets;
 
-    /// The 30 × 40 × 30 mm block of the 3D node scene (5,400 tetrahedra),
-    /// bottom fixed.
-    fn block() -> (FeModel<3>, ConstraintSet) {
-        let mesh = box_tets(0.03, 0.04, 0.03, 10, 10, 9).unwrap();
+    /// `mesh` of the sweets material 1, bottom fixed.
+    fn bottom_fixed<const D: usize>(mesh: crate::mesh::Mesh<D>) -> (FeModel<D>, ConstraintSet) {
         let mat = MaterialPresets::shipped()
             .get("sweets-1-dual")
             .unwrap()
@@ -141,38 +139,23 @@ mod tests {
         let mut cons = ConstraintSet::new();
         let g = cons.group("bottom");
         for &nd in model.mesh.node_set("bottom") {
-            for k in 0..3 {
-                cons.prescribe(nd * 3 + k, Trajectory::constant(0.0), g);
+            for k in 0..D {
+                cons.prescribe(nd * D + k, Trajectory::constant(0.0), g);
             }
         }
         (model, cons)
     }
 
+    /// The 30 × 40 × 30 mm block of the 3D node scene (5,400 tetrahedra).
+    fn block() -> (FeModel<3>, ConstraintSet) {
+        bottom_fixed(box_tets(0.03, 0.04, 0.03, 10, 10, 9).unwrap())
+    }
+
     /// A 2D rectangle of 40 × 30 cells (2,460 free dofs with the bottom
-    /// fixed), bottom fixed: triangles use three of the four node slots of
-    /// `ElementData`.
+    /// fixed): triangles use three of the four node slots of `ElementData`.
     fn rectangle() -> (FeModel<2>, ConstraintSet) {
-        let mesh = crate::mesh::structured::rectangle(
-            0.04,
-            0.03,
-            40,
-            30,
-            crate::mesh::structured::DiagonalPattern::default(),
-        )
-        .unwrap();
-        let mat = MaterialPresets::shipped()
-            .get("sweets-1-dual")
-            .unwrap()
-            .params;
-        let model = FeModel::new(mesh, vec![mat], vec![1250.0], ModelOptions::default()).unwrap();
-        let mut cons = ConstraintSet::new();
-        let g = cons.group("bottom");
-        for &nd in model.mesh.node_set("bottom") {
-            for k in 0..2 {
-                cons.prescribe(nd * 2 + k, Trajectory::constant(0.0), g);
-            }
-        }
-        (model, cons)
+        use crate::mesh::structured::{rectangle, DiagonalPattern};
+        bottom_fixed(rectangle(0.04, 0.03, 40, 30, DiagonalPattern::default()).unwrap())
     }
 
     fn check_permutation<const D: usize>(model: &FeModel<D>, cons: &ConstraintSet) {
