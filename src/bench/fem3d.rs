@@ -17,7 +17,7 @@ pub fn run() -> Result<()> {
         SLAB_DIVISIONS[0], SLAB_DIVISIONS[1], SLAB_DIVISIONS[2]
     );
     println!(
-        "{:>14} {:>6} {:>7} {:>6} {:>9} {:>7} {:>8} {:>10} {:>12} {:>12} {:>13} {:>14}",
+        "{:>14} {:>6} {:>7} {:>6} {:>9} {:>7} {:>8} {:>7} {:>10} {:>12} {:>12} {:>13} {:>14}",
         "strain",
         "tets",
         "nodes",
@@ -25,6 +25,7 @@ pub fn run() -> Result<()> {
         "sim [s]",
         "steps",
         "factor.",
+        "newton",
         "wall [s]",
         "x real time",
         "peak F [N]",
@@ -38,7 +39,7 @@ pub fn run() -> Result<()> {
     ] {
         let b = bench_3d_slab(strain, SLAB_DIVISIONS, None)?;
         println!(
-            "{:>14} {:>6} {:>7} {:>6} {:>9.2} {:>7} {:>8} {:>10.2} {:>12.1} {:>12.4} {:>13.4} {:>14}",
+            "{:>14} {:>6} {:>7} {:>6} {:>9.2} {:>7} {:>8} {:>7} {:>10.2} {:>12.1} {:>12.4} {:>13.4} {:>14}",
             strain.name(),
             b.tetrahedra,
             b.nodes,
@@ -46,6 +47,7 @@ pub fn run() -> Result<()> {
             b.simulated,
             b.steps,
             b.factorizations,
+            b.newton_iterations,
             b.wall,
             b.realtime_factor,
             b.peak_bottom_force,

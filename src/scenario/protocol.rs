@@ -52,6 +52,8 @@ pub struct ProtocolResult<const D: usize> {
     /// Numeric factorizations of step matrices (a new step size, κ or
     /// constraint pattern each; Newton tangents included).
     pub factorizations: usize,
+    /// Newton iterations over all steps (0 for the linear strain).
+    pub newton_iterations: usize,
     /// Final state.
     pub final_state: State,
 }
@@ -201,6 +203,7 @@ where
         sampled: true,
     });
     let mut released = false;
+    let mut newton_iterations = 0usize;
     while !clock.done(world.time()) {
         let plan = clock.plan(world.time());
         let out = world.step(
@@ -222,6 +225,7 @@ where
             .unwrap_or(0.0);
         peak = peak.max(b);
         let now = [b, p];
+        newton_iterations += out.newton_iterations;
         let due = sampler.due(out.t);
         observer.observe(&StepView {
             world: &world,
@@ -284,6 +288,7 @@ where
         residual_top_center: residual,
         steps: world.steps(),
         factorizations: world.factorizations(),
+        newton_iterations,
         final_state: state,
     })
 }

@@ -816,6 +816,8 @@ pub struct BenchFigures {
     pub steps: usize,
     /// Numeric factorizations of step matrices over the run.
     pub factorizations: usize,
+    /// Newton iterations over the run (0 for the linear strain).
+    pub newton_iterations: usize,
     pub peak_bottom_force: f64,
     pub residual_top_center: f64,
     /// Peak resident set size of the whole process (KiB, VmHWM of
@@ -861,6 +863,7 @@ pub fn bench_3d_slab(
         realtime_factor: simulated / wall,
         steps: r.steps,
         factorizations: r.factorizations,
+        newton_iterations: r.newton_iterations,
         peak_bottom_force: r.peak_bottom_force,
         residual_top_center: r.residual_top_center,
         peak_rss_kib: peak_rss_kib(),
