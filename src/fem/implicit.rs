@@ -725,6 +725,31 @@ impl ImplicitSolver {
         if !model.options.strain.is_linear() {
             return self.step_nonlinear(model, cons, state, h, f_ext);
         }
+        let (du, multipliers) = self.linear_increment(model, cons, state, h, f_ext)?;
+        let coefs = region_coefs(&model.materials, h, state.kappa);
+        let next = linear_next_state(model, state, &du, h, &coefs);
+
+        Ok((
+            next,
+            StepReport {
+                multipliers,
+                ..StepReport::default()
+            },
+        ))
+    }
+
+    /// The linear (Cauchy) step's displacement increment Δu and constraint
+    /// multipliers ℓ, without the next state (module docs; the state is
+    /// [`linear_state_after`] of Δu). The contact superposition combines
+    /// increments and builds the state once.
+    pub(crate) fn linear_increment<const D: usize>(
+        &mut self,
+        model: &FeModel<D>,
+        cons: &ConstraintSet,
+        state: &State,
+        h: f64,
+        f_ext: &[f64],
+    ) -> Result<(Vec<f64>, Vec<f64>), LinalgError> {
         let nv = FeModel::<D>::NV;
         let n = model.n_dofs();
         let m = cons.len();
@@ -754,15 +779,9 @@ impl ImplicitSolver {
         }
         lu.solve_in_place(&mut rhs);
 
-        let next = linear_next_state(model, state, &rhs[..n], h, &coefs);
         let multipliers = rhs[n..].iter().map(|y| -y).collect();
-        Ok((
-            next,
-            StepReport {
-                multipliers,
-                ..StepReport::default()
-            },
-        ))
+        rhs.truncate(n);
+        Ok((rhs, multipliers))
     }
 
     /// The Newton step of the nonlinear strain measures (module docs).

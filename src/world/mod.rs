@@ -709,7 +709,7 @@ where
         &mut self,
         h: f64,
         t1: f64,
-        x0: &mut Option<(State, Vec<f64>)>,
+        x0: &mut Option<(Vec<f64>, Vec<f64>)>,
         newton: &mut usize,
     ) -> Result<(State, Vec<f64>, Vec<f64>), WorldError> {
         let t = self.state.t;
@@ -724,15 +724,16 @@ where
                 unreachable!("superposition needs the implicit integrator")
             };
             if x0.is_none() {
-                let (a, rep) = solver
-                    .step(&self.model, &self.base, &self.state, h, &self.f_ext)
+                let inc = solver
+                    .linear_increment(&self.model, &self.base, &self.state, h, &self.f_ext)
                     .map_err(|source| WorldError::Solve { t, source })?;
                 self.solves += 1;
-                *x0 = Some((a, rep.multipliers));
+                *x0 = Some(inc);
             }
             let (xs, ms) = x0.as_ref().expect("set above");
             if rows.is_empty() {
-                return Ok((xs.clone(), ms.clone(), Vec::new()));
+                let next = crate::fem::linear_state_after(&self.model, &self.state, xs, h);
+                return Ok((next, ms.clone(), Vec::new()));
             }
             return sp
                 .contact_step(
@@ -833,7 +834,8 @@ where
         let mut iter = 0usize;
         let mut newton = 0usize;
         let solves0 = self.solves;
-        let mut x0: Option<(State, Vec<f64>)> = None;
+        // the base step's (Δu, multipliers), shared by the passes
+        let mut x0: Option<(Vec<f64>, Vec<f64>)> = None;
         let mut settled = true;
         for c in self.contacts.iter_mut() {
             c.restuck = 0;

@@ -63,7 +63,8 @@ impl Superposition {
 
     /// The step with the contact rows `(terms, b(t_{n+1}))`, each
     /// Σ_k c_k u[d_k] = b, and the extra nodal loads `(dof, f)` (N; the
-    /// friction of slipping contacts) added to the base step `(x0, m0)`.
+    /// friction of slipping contacts) added to the base step `(du0, m0)`
+    /// (its displacement increment and base multipliers).
     /// Returns λ per row (the row's force on the object is λ Σ_k c_k e_{d_k}).
     ///
     /// Loads superpose directly, x⁰' = x⁰ + Σ f z_d; a row with multiplier
@@ -83,7 +84,7 @@ impl Superposition {
         model: &FeModel<D>,
         base: &ConstraintSet,
         state: &State,
-        x0: &State,
+        du0: &[f64],
         m0: &[f64],
         rows: &[(Vec<(usize, f64)>, f64)],
         row_forces: &[Option<Vec<(usize, f64)>>],
@@ -124,8 +125,8 @@ impl Superposition {
                 zero.kappa = state.kappa;
                 let mut f = vec![0.0; n];
                 f[d] = 1.0;
-                let (z, rep) = solver.step(model, base, &zero, h, &f)?;
-                slot.insert((z.u, rep.multipliers));
+                // from rest: the displacement is the increment
+                slot.insert(solver.linear_increment(model, base, &zero, h, &f)?);
             }
         }
         // next = x0 + Σ_d coef[d]·z_d over the distinct dofs d of the loads
@@ -183,7 +184,7 @@ impl Superposition {
             for (i, (ti, b)) in rows.iter().enumerate() {
                 let mut a = 0.0;
                 for &(di, ci) in ti {
-                    let mut u = x0.u[di];
+                    let mut u = state.u[di] + du0[di];
                     for (&d, &f) in &coef {
                         u += f * self.resp[&d].0[di];
                     }
@@ -211,7 +212,7 @@ impl Superposition {
         // linear in Δu, so they are rebuilt once from the total Δu
         // (fem::implicit::linear_state_after) rather than superposed per
         // response
-        let mut du: Vec<f64> = x0.u.iter().zip(&state.u).map(|(a, b)| a - b).collect();
+        let mut du = du0.to_vec();
         let mut mult = m0.to_vec();
         for (d, &l) in &coef {
             let (zu, zm) = &self.resp[d];
