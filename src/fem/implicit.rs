@@ -725,8 +725,8 @@ impl ImplicitSolver {
         if !model.options.strain.is_linear() {
             return self.step_nonlinear(model, cons, state, h, f_ext);
         }
-        let (du, multipliers) = self.linear_increment(model, cons, state, h, f_ext)?;
         let coefs = region_coefs(&model.materials, h, state.kappa);
+        let (du, multipliers) = self.increment_with(model, cons, state, h, f_ext, &coefs)?;
         let next = linear_next_state(model, state, &du, h, &coefs);
 
         Ok((
@@ -750,11 +750,25 @@ impl ImplicitSolver {
         h: f64,
         f_ext: &[f64],
     ) -> Result<(Vec<f64>, Vec<f64>), LinalgError> {
+        let coefs = region_coefs(&model.materials, h, state.kappa);
+        self.increment_with(model, cons, state, h, f_ext, &coefs)
+    }
+
+    /// [`Self::linear_increment`] with the region coefficients at (h, κ)
+    /// already computed.
+    fn increment_with<const D: usize>(
+        &mut self,
+        model: &FeModel<D>,
+        cons: &ConstraintSet,
+        state: &State,
+        h: f64,
+        f_ext: &[f64],
+        coefs: &[RegionCoef],
+    ) -> Result<(Vec<f64>, Vec<f64>), LinalgError> {
         let nv = FeModel::<D>::NV;
         let n = model.n_dofs();
         let m = cons.len();
-        let coefs = region_coefs(&model.materials, h, state.kappa);
-        let lu = self.factor(model, cons, h, state.kappa, &coefs)?;
+        let lu = self.factor(model, cons, h, state.kappa, coefs)?;
 
         // right-hand side
         let mut rhs = vec![0.0; n + m];
