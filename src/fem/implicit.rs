@@ -66,7 +66,6 @@ use super::constraints::ConstraintSet;
 use super::model::FeModel;
 use super::state::{State, StepReport};
 use super::voigt::strain_to_voigt;
-use super::Kinematics;
 use crate::linalg::{LinalgError, SparseLu, Triplets};
 use crate::material::Kappa;
 use condensed::{CondensedFactor, CondensedPattern};
@@ -849,35 +848,38 @@ impl ImplicitSolver {
             rots.clear();
             rots.resize(ne * D * D, f64::NAN);
         }
-        let mut stress = |e: usize, el: &super::ElementData<D>, u: &[f64]| {
-            let kin = if warm {
+        // (`last`: the evaluation at the step's result, which also
+        // re-orthonormalizes the kept rotations)
+        let mut stress = |e: usize, el: &super::ElementData<D>, u: &[f64], last: bool| {
+            let mut strain = [0.0; 6];
+            let g = if warm {
                 let f = el.deformation_gradient(u);
                 let slot = &mut rots[e * D * D..(e + 1) * D * D];
                 let prev =
                     (!slot[0].is_nan()).then(|| SMatrix::<f64, D, D>::from_column_slice(slot));
-                let r = rotation::polar_rotation_from(&f, prev.as_ref());
+                let (r, rt_f) = rotation::polar_rotation_from(&f, prev.as_ref(), last);
                 slot.copy_from_slice(r.as_slice());
-                let mut strain = [0.0; 6];
-                strain_to_voigt(
-                    &(r.transpose() * f - SMatrix::<f64, D, D>::identity()),
-                    &mut strain,
-                );
-                Kinematics { f, g: r, strain }
+                strain_to_voigt(&(rt_f - SMatrix::<f64, D, D>::identity()), &mut strain);
+                r
             } else {
-                el.kinematics(measure, u)
+                let kin = el.kinematics(measure, u);
+                strain = kin.strain;
+                kin.g
             };
             let c = &coefs[el.region];
             let dh = &model.dhat_flat[el.region];
             let mut de = [0.0; 6];
             for k in 0..nv {
-                de[k] = kin.strain[k] - e0[e * nv + k];
+                de[k] = strain[k] - e0[e * nv + k];
             }
+            // D̂ (E − E_n) and the stress
+            let mut dh_de = [0.0; 6];
             let mut s = [0.0; 6];
             for k in 0..nv {
-                let ds: f64 = (0..nv).map(|l| dh[k * nv + l] * de[l]).sum();
-                s[k] = hist[e * nv + k] + c.e_eff * ds;
+                dh_de[k] = (0..nv).map(|l| dh[k * nv + l] * de[l]).sum();
+                s[k] = hist[e * nv + k] + c.e_eff * dh_de[k];
             }
-            (kin, s, de)
+            (g, s, de, dh_de)
         };
 
         let mut du: Vec<f64> = state.v.iter().map(|v| h * v).collect();
@@ -915,18 +917,22 @@ impl ImplicitSolver {
             for i in 0..n {
                 rhs[i] += f_ext[i];
             }
+            // the frames and stresses are kept only for a tangent built now
+            let build_tangent = use_tangent && (refactor || tangent.is_none());
             gs.clear();
             for (e, el) in model.elements.iter().enumerate() {
-                let (kin, s, _) = stress(e, el, &u);
-                el.add_g_sigma(&kin.g, &s, -1.0, &mut rhs[..n]);
-                gs.push((kin.g, s));
+                let (g, s, _, _) = stress(e, el, &u, false);
+                el.add_g_sigma(&g, &s, -1.0, &mut rhs[..n]);
+                if build_tangent {
+                    gs.push((g, s));
+                }
             }
             for (r, row) in cons.rows.iter().enumerate() {
                 let au: f64 = row.terms.iter().map(|&(d, c)| c * u[d]).sum();
                 rhs[n + r] = targets[r] - au;
             }
             if use_tangent {
-                if refactor || tangent.is_none() {
+                if build_tangent {
                     let f = Arc::new(self.build_factor(model, cons, h, |e, el, push| {
                         let (lam, mu) = model.lame[el.region];
                         let (g, s) = &gs[e];
@@ -1010,17 +1016,15 @@ impl ImplicitSolver {
         let mut e1 = vec![0.0; ne * nv];
         for (e, el) in model.elements.iter().enumerate() {
             let c = &coefs[el.region];
-            let dh = &model.dhat_flat[el.region];
-            let (kin, s, de) = stress(e, el, &next.u);
-            el.add_g_sigma(&kin.g, &s, 1.0, &mut res);
+            let (g, s, de, dh_de) = stress(e, el, &next.u, true);
+            el.add_g_sigma(&g, &s, 1.0, &mut res);
             for k in 0..nv {
                 e1[e * nv + k] = e0[e * nv + k] + de[k];
             }
             for i in 0..2 {
                 let s = &mut next.branch[(e * 2 + i) * nv..(e * 2 + i + 1) * nv];
                 for k in 0..nv {
-                    let ds: f64 = (0..nv).map(|l| dh[k * nv + l] * de[l]).sum();
-                    s[k] = c.a[i] * s[k] + c.eb[i] * ds;
+                    s[k] = c.a[i] * s[k] + c.eb[i] * dh_de[k];
                 }
             }
         }

@@ -10,6 +10,7 @@ pub const fn voigt_len(dim: usize) -> usize {
 }
 
 /// Index pairs of the Voigt components.
+#[inline]
 pub fn voigt_pairs(dim: usize) -> &'static [(usize, usize)] {
     match dim {
         2 => &[(0, 0), (1, 1), (0, 1)],
@@ -20,6 +21,7 @@ pub fn voigt_pairs(dim: usize) -> &'static [(usize, usize)] {
 
 /// Strain Voigt vector (engineering shear 2ε_ij) of a symmetric or
 /// non-symmetric tensor `e` (its symmetric part is used).
+#[inline]
 pub fn strain_to_voigt<const D: usize>(e: &SMatrix<f64, D, D>, out: &mut [f64]) {
     for (k, &(i, j)) in voigt_pairs(D).iter().enumerate() {
         out[k] = if i == j {
@@ -31,6 +33,7 @@ pub fn strain_to_voigt<const D: usize>(e: &SMatrix<f64, D, D>, out: &mut [f64]) 
 }
 
 /// Symmetric stress tensor from a stress Voigt vector.
+#[inline]
 pub fn stress_from_voigt<const D: usize>(s: &[f64]) -> SMatrix<f64, D, D> {
     let mut t = SMatrix::<f64, D, D>::zeros();
     for (k, &(i, j)) in voigt_pairs(D).iter().enumerate() {
