@@ -53,37 +53,31 @@ pub enum InstrumentShape {
     Polygon,
 }
 
-/// Shape of an instrument (`[[instruments]]` fields).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+/// Shape of an instrument, as the library builds it (the file schema is
+/// `crate::scene::config::InstrumentConfig`, whose geometry fields map one
+/// to one onto these). Serialized as it is into the run descriptions.
+#[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ShapeSpec {
-    /// "box", "ball", "capsule" or "polygon". Required.
+    /// Box, ball, capsule or polygon.
     pub shape: InstrumentShape,
     /// Box width (m), > 0.
-    #[serde(default)]
     pub width: Option<f64>,
     /// Box height (m), > 0.
-    #[serde(default)]
     pub height: Option<f64>,
     /// Ball / capsule radius (m), > 0.
-    #[serde(default)]
     pub radius: Option<f64>,
     /// Capsule segment length (m), > 0.
-    #[serde(default)]
     pub length: Option<f64>,
     /// Polygon vertices [[x, y], ...] (m, local frame), convex, ≥ 3,
     /// not self-intersecting, last point not repeated.
-    #[serde(default)]
     pub points: Option<Vec<[f64; 2]>>,
     /// Sides of the polygon approximating a ball (or each half-disc of a
-    /// capsule: segments/2), ≥ 8. Default 48.
-    #[serde(default = "default_segments")]
+    /// capsule: segments/2), ≥ 8 ([`DEFAULT_SEGMENTS`] in the files).
     pub segments: usize,
 }
 
-fn default_segments() -> usize {
-    48
-}
+/// Polygon sides of a ball or capsule when a file does not give them.
+pub const DEFAULT_SEGMENTS: usize = 48;
 
 /// One waypoint of a path.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

@@ -164,7 +164,7 @@ pub fn instrument_2d(
         radius: None,
         length: None,
         points: Some(pts),
-        segments: 48,
+        segments: crate::contact::instrument::DEFAULT_SEGMENTS,
     };
     let inst = Instrument::new(
         &name,

@@ -213,7 +213,7 @@ impl GraspSim {
                     radius: None,
                     length: None,
                     points: None,
-                    segments: 48,
+                    segments: crate::contact::instrument::DEFAULT_SEGMENTS,
                 };
                 let path = InstrumentPath::fixed(c.x, t.top - 0.5 * t.thickness, 0.0);
                 insts.push(

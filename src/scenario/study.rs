@@ -455,7 +455,7 @@ fn push_and_roll_by_contact(
         radius: None,
         length: None,
         points: None,
-        segments: 48,
+        segments: crate::contact::instrument::DEFAULT_SEGMENTS,
     };
     let wp = |t: f64, x: f64, y: f64| Waypoint {
         t,

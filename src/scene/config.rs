@@ -611,7 +611,9 @@ pub fn resolve_scene(
             radius: ic.radius,
             length: ic.length,
             points: ic.points.clone(),
-            segments: ic.segments.unwrap_or(48),
+            segments: ic
+                .segments
+                .unwrap_or(crate::contact::instrument::DEFAULT_SEGMENTS),
         };
         let ierr = |source| SceneError::Instrument {
             file: file.to_string(),
