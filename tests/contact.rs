@@ -834,8 +834,8 @@ fn energy_2d(setup: &SceneSetup, r: &SceneResult) -> Energy2d {
         let (k0, k1) = (sample_of(t[step - 1]), sample_of(t[step]));
         let mut w = 0.0;
         for i in 0..setup.instruments.len() {
-            let (f0, f1) = (r.instrument_forces[k0][i], r.instrument_forces[k1][i]);
-            let (p0, p1) = (r.poses[k0][i], r.poses[k1][i]);
+            let (f0, f1) = (&r.instrument_forces[k0][i], &r.instrument_forces[k1][i]);
+            let (p0, p1) = (&r.poses[k0][i], &r.poses[k1][i]);
             for c in 0..3 {
                 w += 0.5 * (f0[c] + f1[c]) * (p1[c] - p0[c]);
             }

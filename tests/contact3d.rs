@@ -529,7 +529,7 @@ fn ball_onset_penetration_release_kappa_and_torque() {
     assert_eq!(r2.t.len(), r.t.len());
     let mut checked = 0;
     for (f1, f2) in r.instrument_forces.iter().zip(&r2.instrument_forces) {
-        let (f1, f2) = (f1[0], f2[0]);
+        let (f1, f2) = (&f1[0], &f2[0]);
         let fv = Vector3::new(f1[0], f1[1], f1[2]);
         let m1 = Vector3::new(f1[3], f1[4], f1[5]);
         let m2 = Vector3::new(f2[3], f2[4], f2[5]);

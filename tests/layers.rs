@@ -76,7 +76,12 @@ fn shape_by_ref(s: &SceneSetup, r: &SceneResult, label: &str) -> Vec<([f64; 2], 
         .nodes
         .iter()
         .zip(&snap.positions)
-        .map(|(x, p)| ([(x.x * 1e9).round() / 1e9, (x.y * 1e9).round() / 1e9], *p))
+        .map(|(x, p)| {
+            (
+                [(x.x * 1e9).round() / 1e9, (x.y * 1e9).round() / 1e9],
+                [p.x, p.y],
+            )
+        })
         .collect();
     v.sort_by(|a, b| a.0.partial_cmp(&b.0).unwrap());
     v.dedup_by(|a, b| a.0 == b.0);

@@ -182,7 +182,7 @@ fn scene3d_record(path: &Path) -> Value {
         .snapshots
         .last()
         .unwrap()
-        .2
+        .positions
         .iter()
         .map(|p| p.as_slice().to_vec())
         .collect();

@@ -51,32 +51,66 @@ pub struct SceneSnapshot<const D: usize> {
     pub positions: Vec<SVector<f64, D>>,
 }
 
-/// Everything a scene run produces (both dimensions).
+impl SceneSnapshot<2> {
+    /// The mesh triangles (node ids).
+    pub fn triangles(&self) -> Vec<[usize; 3]> {
+        self.elements
+            .chunks(3)
+            .map(|e| [e[0], e[1], e[2]])
+            .collect()
+    }
+
+    /// The node positions as [x, y] (m).
+    pub fn points(&self) -> Vec<[f64; 2]> {
+        self.positions.iter().map(|p| [p.x, p.y]).collect()
+    }
+}
+
+/// Everything a scene run produces (both dimensions; the 2D and 3D scene
+/// results `crate::scene::run::SceneResult` and
+/// `crate::scene::run3d::Scene3dResult` are this type).
 #[derive(Debug, Clone)]
 pub struct ContactRun<const D: usize> {
+    /// Sample times (s).
     pub t: Vec<f64>,
-    /// Bottom (fixed nodes) force, compressive positive (N).
+    /// Bottom (fixed nodes) force, compressive positive (N); 0 without a
+    /// fixed bottom.
     pub bottom_force: Vec<f64>,
-    /// Per sample, per instrument: 2D [Fx, Fy, Mz], 3D [Fx, Fy, Fz, Mx, My, Mz].
+    /// Per sample, per instrument: the force of the instrument on the object
+    /// (N) and its moment about the instrument's reference point (N·m):
+    /// 2D [Fx, Fy, Mz] (Mz counter-clockwise positive), 3D
+    /// [Fx, Fy, Fz, Mx, My, Mz].
     pub instrument_forces: Vec<Vec<Vec<f64>>>,
+    /// Per sample, per instrument: number of nodes in contact.
     pub contact_counts: Vec<Vec<usize>>,
-    /// Per sample, per instrument: 2D [x, y, θ], 3D [x, y, z, rx, ry, rz].
+    /// Per sample, per instrument: pose, 2D [x, y, θ] (m, rad), 3D
+    /// [x, y, z, rx, ry, rz] (m, rotation vector in rad).
     pub poses: Vec<Vec<Vec<f64>>>,
+    /// "initial", "t=<s>" and "final" shapes.
     pub snapshots: Vec<SceneSnapshot<D>>,
+    /// Per instrument: first onset and last loss (s); loss None if still in
+    /// contact at the end (or never touched).
     pub onset: Vec<Option<f64>>,
     pub loss: Vec<Option<f64>>,
-    /// (t, node, instrument, true = onset / false = loss).
+    /// Every (t, node, instrument, true = onset / false = loss) event.
     pub events: Vec<(f64, usize, usize, bool)>,
+    /// Time at which κ switched to −1, if it did; number of switches.
     pub kappa_switch: Option<f64>,
     pub kappa_switches: usize,
+    /// Largest depth of any node inside any instrument at any step end (m).
     pub max_penetration: f64,
+    /// Largest |u_a − u_b| over the layer interface pairs at any step end
+    /// (m; 2D layered objects, else 0).
     pub max_interface_gap: f64,
     pub steps: usize,
     pub solves: usize,
+    /// Remeshing events (2D).
     pub remeshes: Vec<RemeshEvent>,
     pub final_state: State,
     pub final_model: FeModel<D>,
+    /// Seconds of wall time of the loop.
     pub wall_time: f64,
+    /// Step-matrix factorizations performed.
     pub factorizations: usize,
 }
 

@@ -132,7 +132,7 @@ pub fn write_scene_outputs(dir: &Path, run: &SceneRun) -> Result<Vec<PathBuf>, S
     for k in 0..r.t.len() {
         csv.push_str(&format!("{},{}", r.t[k], r.bottom_force[k]));
         for i in 0..insts.len() {
-            let f = r.instrument_forces[k][i];
+            let f = &r.instrument_forces[k][i];
             csv.push_str(&format!(
                 ",{},{},{},{}",
                 f[0], f[1], f[2], r.contact_counts[k][i]
@@ -160,7 +160,7 @@ pub fn write_scene_outputs(dir: &Path, run: &SceneRun) -> Result<Vec<PathBuf>, S
     for s in &r.snapshots {
         shapes.insert(
             s.label.clone(),
-            json!({"t": s.t, "positions": s.positions, "elements": s.triangles}),
+            json!({"t": s.t, "positions": s.points(), "elements": s.triangles()}),
         );
     }
     out.push(write_atomic(dir, "shapes.json", &pretty(&Value::Object(shapes))).map_err(werr)?);
@@ -199,26 +199,26 @@ pub fn write_scene_outputs(dir: &Path, run: &SceneRun) -> Result<Vec<PathBuf>, S
     write_line_plot(&p, &plot).map_err(perr)?;
     out.push(p);
     // shapes sharing the initial mesh
-    let tri0 = &r.snapshots[0].triangles;
+    let elements0 = &r.snapshots[0].elements;
     let same: Vec<(String, Vec<[f64; 2]>)> = r
         .snapshots
         .iter()
-        .filter(|s| &s.triangles == tri0)
-        .map(|s| (s.label.clone(), s.positions.clone()))
+        .filter(|s| &s.elements == elements0)
+        .map(|s| (s.label.clone(), s.points()))
         .collect();
     let p = dir.join("shapes.svg");
-    write_shapes_plot(&p, &run.setup.name, tri0, &same).map_err(perr)?;
+    write_shapes_plot(&p, &run.setup.name, &r.snapshots[0].triangles(), &same).map_err(perr)?;
     out.push(p);
     if let Some(last) = r.snapshots.last() {
-        if &last.triangles != tri0 {
+        if &last.elements != elements0 {
             let p = dir.join("shapes-remeshed.svg");
             let same: Vec<(String, Vec<[f64; 2]>)> = r
                 .snapshots
                 .iter()
-                .filter(|s| s.triangles == last.triangles)
-                .map(|s| (s.label.clone(), s.positions.clone()))
+                .filter(|s| s.elements == last.elements)
+                .map(|s| (s.label.clone(), s.points()))
                 .collect();
-            write_shapes_plot(&p, &run.setup.name, &last.triangles, &same).map_err(perr)?;
+            write_shapes_plot(&p, &run.setup.name, &last.triangles(), &same).map_err(perr)?;
             out.push(p);
         }
     }

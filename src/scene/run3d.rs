@@ -36,10 +36,10 @@ use crate::contact::instrument::InstrumentError;
 use crate::contact::instrument3d::{
     Instrument3, InstrumentPath3, InstrumentShape3, PathSpec3, ShapeSpec3,
 };
-use crate::fem::{FeModel, ModelOptions, State, StrainMeasure};
+use crate::fem::{FeModel, ModelOptions, StrainMeasure};
 use crate::mesh::box3d::box_tets;
 use crate::mesh::Mesh;
-use crate::scenario::scene::{run_contact_scene_observed, SceneParams};
+use crate::scenario::scene::{run_contact_scene_observed, ContactRun, SceneParams};
 use crate::trial::config::{MaterialConfig, OutputConfig};
 use crate::trial::output::write_atomic;
 use nalgebra::Vector3;
@@ -330,38 +330,9 @@ pub fn resolve_scene3d(
 /// One node in contact (3D).
 pub type Contact3 = crate::contact::contacts::Contact<3>;
 
-/// Everything a 3D scene run produces.
-#[derive(Debug, Clone)]
-pub struct Scene3dResult {
-    /// Sample times (s).
-    pub t: Vec<f64>,
-    /// Bottom reaction, compressive positive (N, +z force of the fixed
-    /// bottom on the object); 0 without a fixed bottom.
-    pub bottom_force: Vec<f64>,
-    /// Per sample, per instrument: [Fx, Fy, Fz, Mx, My, Mz], the force of
-    /// the instrument on the object (N) and its moment about the reference
-    /// point (N·m).
-    pub instrument_forces: Vec<Vec<[f64; 6]>>,
-    /// Per sample, per instrument: nodes in contact.
-    pub contact_counts: Vec<Vec<usize>>,
-    /// Per sample, per instrument: [x, y, z, rx, ry, rz].
-    pub poses: Vec<Vec<[f64; 6]>>,
-    /// (label, t, node positions) for "initial", "t=<s>", "final".
-    pub snapshots: Vec<(String, f64, Vec<Vector3<f64>>)>,
-    /// Per instrument: first onset, last loss (None: never lost / never touched).
-    pub onset: Vec<Option<f64>>,
-    pub loss: Vec<Option<f64>>,
-    /// (t, node, instrument, onset?) events.
-    pub events: Vec<(f64, usize, usize, bool)>,
-    pub kappa_switch: Option<f64>,
-    pub kappa_switches: usize,
-    /// Largest depth of any node inside any instrument at a step end (m).
-    pub max_penetration: f64,
-    pub steps: usize,
-    pub solves: usize,
-    pub final_state: State,
-    pub wall_time: f64,
-}
+/// Everything a 3D scene run produces (rows [Fx, Fy, Fz, Mx, My, Mz] and
+/// poses [x, y, z, rx, ry, rz]; see [`ContactRun`]).
+pub type Scene3dResult = ContactRun<3>;
 
 impl Scene3dSetup {
     /// The scenario parameters of this scene (no remeshing in 3D).
@@ -372,10 +343,6 @@ impl Scene3dSetup {
             Default::default(),
         )
     }
-}
-
-fn row6(v: &[f64]) -> [f64; 6] {
-    std::array::from_fn(|k| v[k])
 }
 
 /// Runs a 3D scene. `progress(fraction)` is called now and then.
@@ -392,44 +359,14 @@ pub fn run_scene3d_observed(
     progress: impl FnMut(f64),
     observer: &mut impl crate::scenario::observe::ScenarioObserver<3>,
 ) -> Result<Scene3dResult, Scene3dError> {
-    let r = run_contact_scene_observed(
+    Ok(run_contact_scene_observed(
         &setup.model,
         &setup.instruments,
         &[],
         &setup.params(),
         progress,
         observer,
-    )?;
-    Ok(Scene3dResult {
-        t: r.t,
-        bottom_force: r.bottom_force,
-        instrument_forces: r
-            .instrument_forces
-            .iter()
-            .map(|row| row.iter().map(|v| row6(v)).collect())
-            .collect(),
-        contact_counts: r.contact_counts,
-        poses: r
-            .poses
-            .iter()
-            .map(|row| row.iter().map(|v| row6(v)).collect())
-            .collect(),
-        snapshots: r
-            .snapshots
-            .into_iter()
-            .map(|s| (s.label, s.t, s.positions))
-            .collect(),
-        onset: r.onset,
-        loss: r.loss,
-        events: r.events,
-        kappa_switch: r.kappa_switch,
-        kappa_switches: r.kappa_switches,
-        max_penetration: r.max_penetration,
-        steps: r.steps,
-        solves: r.solves,
-        final_state: r.final_state,
-        wall_time: r.wall_time,
-    })
+    )?)
 }
 
 /// A finished 3D scene run.
@@ -541,11 +478,11 @@ pub fn write_scene3d_outputs(dir: &FsPath, run: &Scene3dRun) -> Result<Vec<PathB
         csv.push_str(&format!("{t},{}", r.bottom_force[k]));
         pcsv.push_str(&format!("{t}"));
         for i in 0..inst.len() {
-            for v in r.instrument_forces[k][i] {
+            for v in &r.instrument_forces[k][i] {
                 csv.push_str(&format!(",{v}"));
             }
             csv.push_str(&format!(",{}", r.contact_counts[k][i]));
-            for v in r.poses[k][i] {
+            for v in &r.poses[k][i] {
                 pcsv.push_str(&format!(",{v}"));
             }
         }
@@ -599,10 +536,12 @@ pub fn write_scene3d_outputs(dir: &FsPath, run: &Scene3dRun) -> Result<Vec<PathB
     let mesh = &run.setup.model.mesh;
     let mut obj_series = Vec::new();
     let mut inst_series: Vec<Vec<(f64, PathBuf)>> = vec![Vec::new(); inst.len()];
-    for (k, (_, t, pos)) in r.snapshots.iter().enumerate() {
+    for (k, snap) in r.snapshots.iter().enumerate() {
+        let t = &snap.t;
         let name = format!("object-{k}.vtu");
         let p = vtk_atomic(&name, &|tmp| {
-            crate::output::vtk::write_vtu(tmp, mesh, Some(pos), &[], &[]).map_err(|e| e.to_string())
+            crate::output::vtk::write_vtu(tmp, mesh, Some(&snap.positions), &[], &[])
+                .map_err(|e| e.to_string())
         })?;
         obj_series.push((*t, PathBuf::from(&name)));
         out.push(p);
