@@ -133,32 +133,32 @@ fn linear_next_state<const D: usize>(
 ) -> State {
     let nv = FeModel::<D>::NV;
     let inv_h = 1.0 / h;
-    let mut next = State {
-        t: state.t + h,
-        u: state.u.iter().zip(du).map(|(u, d)| u + d).collect(),
-        v: du.iter().map(|d| d * inv_h).collect(),
-        branch: vec![0.0; state.branch.len()],
-        kappa: state.kappa,
-    };
+    // the branch stresses are written once, element by element (no zeroed
+    // buffer first: it is 12 values per tetrahedron)
+    let mut branch = Vec::with_capacity(state.branch.len());
     let mut deps = [0.0; 6];
-    let mut dsig = [0.0; 6];
+    let mut new = [0.0; 12];
     for (e, el) in model.elements.iter().enumerate() {
         let c = &coefs[el.region];
         let dh = &model.dhat_flat[el.region][..nv * nv];
         el.cauchy_strain(du, &mut deps[..nv]);
+        let old = &state.branch[e * 2 * nv..(e + 1) * 2 * nv];
         for k in 0..nv {
             let row = &dh[k * nv..(k + 1) * nv];
-            dsig[k] = row.iter().zip(&deps[..nv]).map(|(a, b)| a * b).sum();
-        }
-        let old = &state.branch[e * 2 * nv..(e + 1) * 2 * nv];
-        let new = &mut next.branch[e * 2 * nv..(e + 1) * 2 * nv];
-        for i in 0..2 {
-            let (a, eb) = (c.a[i], c.eb[i]);
-            for k in 0..nv {
-                new[i * nv + k] = a * old[i * nv + k] + eb * dsig[k];
+            let dsig: f64 = row.iter().zip(&deps[..nv]).map(|(a, b)| a * b).sum();
+            for i in 0..2 {
+                new[i * nv + k] = c.a[i] * old[i * nv + k] + c.eb[i] * dsig;
             }
         }
+        branch.extend_from_slice(&new[..2 * nv]);
     }
+    let next = State {
+        t: state.t + h,
+        u: state.u.iter().zip(du).map(|(u, d)| u + d).collect(),
+        v: du.iter().map(|d| d * inv_h).collect(),
+        branch,
+        kappa: state.kappa,
+    };
     next
 }
 
