@@ -85,6 +85,38 @@ fn slow_3d_trial(path: &Path) -> bool {
         .starts_with("sweets-1-dual-3d")
 }
 
+/// Times, bottom and pusher forces, steps, peak force, force at the end of
+/// the hold, residual, final positions and final measure of a trial run.
+#[allow(clippy::type_complexity)]
+fn trial_figures<const D: usize>(
+    run: &rheograsp::trial::output::TrialRun<D>,
+) -> (
+    Vec<f64>,
+    Vec<f64>,
+    Vec<f64>,
+    usize,
+    f64,
+    f64,
+    f64,
+    Vec<Vec<f64>>,
+    f64,
+) {
+    let r = &run.result;
+    let fin = &r.shapes.last().unwrap().2;
+    let pos: Vec<Vec<f64>> = fin.iter().map(|p| p.as_slice().to_vec()).collect();
+    (
+        r.t.clone(),
+        r.bottom_force.clone(),
+        r.pusher_force.clone(),
+        r.steps,
+        r.peak_bottom_force,
+        r.bottom_force_end_of_hold,
+        r.residual_top_center,
+        pos,
+        run.model.deformed_measure(&r.final_state.u),
+    )
+}
+
 fn trial_record(path: &Path) -> Value {
     let mut trial = rheograsp::trial::load_trial(path).unwrap();
     let cheap = slow_3d_trial(path);
@@ -95,37 +127,9 @@ fn trial_record(path: &Path) -> Value {
     }
     let (t, fb, fp, steps, peak, hold, resid, final_pos, measure) =
         if trial.config.object.dimension == 3 {
-            let run = rheograsp::trial::output::run_trial_3d(&trial, |_| {}).unwrap();
-            let r = &run.result;
-            let fin = &r.shapes.last().unwrap().2;
-            let pos: Vec<Vec<f64>> = fin.iter().map(|p| p.as_slice().to_vec()).collect();
-            (
-                r.t.clone(),
-                r.bottom_force.clone(),
-                r.pusher_force.clone(),
-                r.steps,
-                r.peak_bottom_force,
-                r.bottom_force_end_of_hold,
-                r.residual_top_center,
-                pos,
-                run.model.deformed_measure(&r.final_state.u),
-            )
+            trial_figures(&rheograsp::trial::output::run_trial_3d(&trial, |_| {}).unwrap())
         } else {
-            let run = rheograsp::trial::output::run_trial(&trial, |_| {}).unwrap();
-            let r = &run.result;
-            let fin = &r.shapes.last().unwrap().2;
-            let pos: Vec<Vec<f64>> = fin.iter().map(|p| p.as_slice().to_vec()).collect();
-            (
-                r.t.clone(),
-                r.bottom_force.clone(),
-                r.pusher_force.clone(),
-                r.steps,
-                r.peak_bottom_force,
-                r.bottom_force_end_of_hold,
-                r.residual_top_center,
-                pos,
-                run.model.deformed_measure(&r.final_state.u),
-            )
+            trial_figures(&rheograsp::trial::output::run_trial(&trial, |_| {}).unwrap())
         };
     json!({
         "kind": "trial",
