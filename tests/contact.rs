@@ -436,12 +436,7 @@ sample_interval = 0.1
             );
         }
     }
-    let (c_load, c_unload) = common::viscosities(&mat);
-    let t_glued = loss - dt;
-    let sg = common::retract_branches_1d(&mat, s_r, v_r, t_glued - t_r);
-    let eg = v * t_p - v_r * (t_glued - t_r);
-    let (e1, s1) = common::free_evolution_1d(&mat, eg, sg, c_load, dt);
-    let (e_end, _) = common::free_evolution_1d(&mat, e1, s1, c_unload, 20.0 - loss);
+    let e_end = common::dent_after_glued_retraction(&mat, v * t_p, s_r, v_r, t_r, loss, dt, 20.0);
     let centre = *top
         .iter()
         .min_by(|&&a, &&b| {

@@ -402,13 +402,16 @@ fn flat_box_push_reproduces_constrained_top_protocol() {
             );
         }
     }
-    let (c_load, c_unload) = common::viscosities(&mat);
-    let t_glued = loss - dt;
-    let sg = common::retract_branches_1d(&mat, s_r, v_r, t_glued - t_r);
-    let eg = v * tp - v_r * (t_glued - t_r);
-    let (e1, s1) = common::free_evolution_1d(&mat, eg, sg, c_load, dt);
-    let (e_end, _) =
-        common::free_evolution_1d(&mat, e1, s1, c_unload, setup.settings.duration - loss);
+    let e_end = common::dent_after_glued_retraction(
+        &mat,
+        v * tp,
+        s_r,
+        v_r,
+        t_r,
+        loss,
+        dt,
+        setup.settings.duration,
+    );
     let centre = top
         .iter()
         .copied()

@@ -297,6 +297,31 @@ pub fn retract_branches_1d(m: &FiveElement, s0: [f64; 2], v_r: f64, tau: f64) ->
     s
 }
 
+/// Top displacement (m, positive down) of the 1D model at `t_end` after a
+/// glued retraction and its loss: pushed to `eps_pushed` (m) with branch
+/// stresses `s_r` at the start `t_r` of
+/// a retraction at speed `v_r`, glued until `loss − dt` (the last glued
+/// step end), one free step with the loading viscosities (κ = +1 in the
+/// step of the loss), then the unloading ones (κ = −1 from the switch).
+#[allow(clippy::too_many_arguments)]
+pub fn dent_after_glued_retraction(
+    m: &FiveElement,
+    eps_pushed: f64,
+    s_r: [f64; 2],
+    v_r: f64,
+    t_r: f64,
+    loss: f64,
+    dt: f64,
+    t_end: f64,
+) -> f64 {
+    let (c_load, c_unload) = viscosities(m);
+    let t_glued = loss - dt;
+    let sg = retract_branches_1d(m, s_r, v_r, t_glued - t_r);
+    let eg = eps_pushed - v_r * (t_glued - t_r);
+    let (e1, s1) = free_evolution_1d(m, eg, sg, c_load, dt);
+    free_evolution_1d(m, e1, s1, c_unload, t_end - loss).0
+}
+
 /// Time τ* after the start of a retraction at speed `v_r` (glued top) at
 /// which the 1D force σ₁ = σ_1 + σ_2 − c3 v_r first reaches zero: where a
 /// full-top pusher that can only push loses contact. Bisection on
