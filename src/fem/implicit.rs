@@ -137,17 +137,16 @@ fn linear_next_state<const D: usize>(
     // buffer first: it is 12 values per tetrahedron)
     let mut branch = Vec::with_capacity(state.branch.len());
     let mut deps = [0.0; 6];
+    let mut dsig = [0.0; 6];
     let mut new = [0.0; 12];
     for (e, el) in model.elements.iter().enumerate() {
         let c = &coefs[el.region];
-        let dh = &model.dhat_flat[el.region][..nv * nv];
         el.cauchy_strain(du, &mut deps[..nv]);
+        model.dhat_mul(el.region, &deps[..nv], &mut dsig[..nv]);
         let old = &state.branch[e * 2 * nv..(e + 1) * 2 * nv];
         for k in 0..nv {
-            let row = &dh[k * nv..(k + 1) * nv];
-            let dsig: f64 = row.iter().zip(&deps[..nv]).map(|(a, b)| a * b).sum();
             for i in 0..2 {
-                new[i * nv + k] = c.a[i] * old[i * nv + k] + c.eb[i] * dsig;
+                new[i * nv + k] = c.a[i] * old[i * nv + k] + c.eb[i] * dsig[k];
             }
         }
         branch.extend_from_slice(&new[..2 * nv]);
@@ -867,16 +866,15 @@ impl ImplicitSolver {
                 kin.g
             };
             let c = &coefs[el.region];
-            let dh = &model.dhat_flat[el.region];
             let mut de = [0.0; 6];
             for k in 0..nv {
                 de[k] = strain[k] - e0[e * nv + k];
             }
             // D̂ (E − E_n) and the stress
             let mut dh_de = [0.0; 6];
+            model.dhat_mul(el.region, &de[..nv], &mut dh_de[..nv]);
             let mut s = [0.0; 6];
             for k in 0..nv {
-                dh_de[k] = (0..nv).map(|l| dh[k * nv + l] * de[l]).sum();
                 s[k] = hist[e * nv + k] + c.e_eff * dh_de[k];
             }
             (g, s, de, dh_de)

@@ -236,6 +236,23 @@ impl<const D: usize> FeModel<D> {
         }
     }
 
+    /// `out = D̂ x` for the Voigt vector `x` (engineering shears) of region
+    /// `r`, with D̂ = λ̂ I_λ + μ̂ I_μ (Eqs. 3.2, 3.4; the D of Eq. 3.29 in
+    /// 3D): λ̂ tr(x) + 2μ̂ x_k on the normal components, μ̂ x_k on the shear
+    /// ones. Equal to the product with [`Self::dhat_flat`] up to rounding, in
+    /// a third of the work in 3D.
+    #[inline]
+    pub fn dhat_mul(&self, r: usize, x: &[f64], out: &mut [f64]) {
+        let (lam, mu) = self.lame[r];
+        let tr: f64 = x[..D].iter().sum();
+        for k in 0..D {
+            out[k] = lam * tr + 2.0 * mu * x[k];
+        }
+        for k in D..Self::NV {
+            out[k] = mu * x[k];
+        }
+    }
+
     /// `y += scale · M x`.
     pub fn mass_mul_add(&self, scale: f64, x: &[f64], y: &mut [f64]) {
         match &self.mass_consistent {
@@ -360,5 +377,50 @@ impl<const D: usize> FeModel<D> {
                 crate::mesh::signed_measure(&pts)
             })
             .sum()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::material::{MaterialPresets, PlaneMode};
+
+    /// `dhat_mul` is the product with the assembled D̂ (`dhat_flat`, built
+    /// entry by entry from the same Lamé constants) for 2D plane strain,
+    /// 2D plane stress and 3D, for a strain with every component set.
+    #[test]
+    fn dhat_mul_is_the_product_with_the_voigt_matrix() {
+        fn check<const D: usize>(mesh: crate::mesh::Mesh<D>, plane: PlaneMode) {
+            let mat = MaterialPresets::shipped()
+                .get("sweets-1-dual")
+                .unwrap()
+                .params;
+            let options = ModelOptions {
+                plane,
+                ..ModelOptions::default()
+            };
+            let model = FeModel::new(mesh, vec![mat], vec![1250.0], options).unwrap();
+            let nv = FeModel::<D>::NV;
+            let x: Vec<f64> = (0..nv).map(|k| 0.01 * (k as f64 + 1.0) - 0.025).collect();
+            let mut out = vec![0.0; nv];
+            model.dhat_mul(0, &x, &mut out);
+            let d = &model.dhat_flat[0];
+            for k in 0..nv {
+                let want: f64 = (0..nv).map(|l| d[k * nv + l] * x[l]).sum();
+                assert!(
+                    (out[k] - want).abs() <= 1e-15 * want.abs().max(1e-3),
+                    "{k}: {} vs {want}",
+                    out[k]
+                );
+            }
+        }
+        use crate::mesh::structured::{rectangle, DiagonalPattern};
+        let rect = || rectangle(0.04, 0.03, 2, 2, DiagonalPattern::default()).unwrap();
+        check(rect(), PlaneMode::Strain);
+        check(rect(), PlaneMode::Stress);
+        check(
+            crate::mesh::box3d::box_tets(0.01, 0.01, 0.01, 1, 1, 1).unwrap(),
+            PlaneMode::Strain,
+        );
     }
 }
