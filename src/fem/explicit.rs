@@ -104,7 +104,6 @@ impl Rk4Solver {
         let measure = model.options.strain;
         for (e, el) in model.elements.iter().enumerate() {
             let mat = &model.materials[el.region];
-            let dh = &model.dhat_flat[el.region];
             let ee = mat.branch_moduli();
             let cc = mat.branch_viscosities(kappa);
             let frame = if measure.is_linear() {
@@ -115,9 +114,7 @@ impl Rk4Solver {
                 el.strain_rate(&kin.g, v, &mut rate);
                 Some(kin.g)
             };
-            for k in 0..nv {
-                drate[k] = (0..nv).map(|l| dh[k * nv + l] * rate[l]).sum();
-            }
+            model.dhat_mul(el.region, &rate, &mut drate);
             for k in 0..nv {
                 total[k] = mat.c3 * drate[k];
             }

@@ -151,14 +151,13 @@ fn linear_next_state<const D: usize>(
         }
         branch.extend_from_slice(&new[..2 * nv]);
     }
-    let next = State {
+    State {
         t: state.t + h,
         u: state.u.iter().zip(du).map(|(u, d)| u + d).collect(),
         v: du.iter().map(|d| d * inv_h).collect(),
         branch,
         kappa: state.kappa,
-    };
-    next
+    }
 }
 
 /// [`linear_next_state`] with the coefficients of `model`'s materials at
