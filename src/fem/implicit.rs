@@ -24,12 +24,15 @@
 //!
 //! **Linear algebra.** When every constraint row prescribes one dof (the
 //! trials and scenes), the prescribed dofs are condensed out and the free
-//! block is factorized by sparse Cholesky (faer, AMD ordering). The
-//! structure of the condensed matrix (symbolic analysis, a scatter map from
-//! element entries to value slots) is computed once per constraint pattern
-//! and shared by every factorization of that pattern, so a new matrix costs
-//! one pass over the elements and one numeric factorization. Other
-//! constraint rows use the full KKT matrix and sparse LU.
+//! block is factorized by sparse Cholesky (faer; AMD ordering, or nested
+//! dissection where it fills less). The structure of the condensed matrix
+//! (symbolic analysis, a scatter map from element entries to value slots)
+//! is computed once per constraint pattern and shared by every
+//! factorization of that pattern, so a new matrix costs one pass over the
+//! elements and one numeric factorization (into the buffer of a dropped
+//! one where there is one). A step's solve with a supernodal factor runs
+//! our one-column kernel (`trisolve`). Other constraint rows use the full
+//! KKT matrix and sparse LU.
 //!
 //! **Nonlinear strain measures** (Green, co-rotational; see
 //! [`super::strain`]). The same time discretization is applied to the strain
@@ -77,6 +80,7 @@ mod condensed;
 mod masked;
 mod ordering;
 mod rotation;
+mod trisolve;
 
 /// Per-region step coefficients.
 #[derive(Debug, Clone, Copy)]

@@ -35,11 +35,11 @@ use faer::linalg::cholesky::llt::factor::LltRegularization;
 use faer::perm::PermRef;
 use faer::sparse::linalg::cholesky::{
     factorize_symbolic_cholesky, CholeskySymbolicParams, LltRef, SymbolicCholesky,
-    SymmetricOrdering,
+    SymbolicCholeskyRaw, SymmetricOrdering,
 };
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
 use faer::{Conj, Par, Side};
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 
 /// Free dofs from which nested dissection is tried next to AMD (below it
 /// the analysis costs more than the fill it saves).
@@ -84,7 +84,22 @@ pub(crate) struct CondensedPattern {
     /// nested dissection; the smaller is used (read by the ordering tests).
     #[cfg_attr(not(test), allow(dead_code))]
     pub(super) fill: (usize, Option<usize>),
+    /// Factor buffers of dropped factorizations and the factorization's
+    /// scratch memory, reused by the next [`Self::numeric_llt`]: a fresh
+    /// 5 MB buffer costs a page fault per 4 kB on first touch (5 % of the
+    /// 3D slab trial, which factorizes 33 times).
+    recycled: Mutex<Recycled>,
 }
+
+/// See [`CondensedPattern::recycled`].
+#[derive(Default)]
+struct Recycled {
+    factors: Vec<Vec<f64>>,
+    scratch: Option<MemBuffer>,
+}
+
+/// Factor buffers kept for reuse per pattern.
+const RECYCLED_FACTORS: usize = 2;
 
 impl CondensedPattern {
     /// The pattern of `model` under `cons`, or `None` when some row is not a
@@ -269,6 +284,7 @@ impl CondensedPattern {
             mass_map,
             symbolic,
             fill,
+            recycled: Mutex::new(Recycled::default()),
         }))
     }
 
@@ -342,12 +358,22 @@ impl CondensedPattern {
             ),
             vals_ff,
         );
-        let mut l = vec![0.0; self.symbolic.len_val()];
-        let mut mem = MemBuffer::try_new(
-            self.symbolic
-                .factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()),
-        )
-        .map_err(|e| LinalgError::Factorization(format!("{e:?}")))?;
+        let len = self.symbolic.len_val();
+        let scratch_req = self
+            .symbolic
+            .factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default());
+        let (l, mem) = {
+            let mut r = self.recycled.lock().unwrap_or_else(|e| e.into_inner());
+            (r.factors.pop(), r.scratch.take())
+        };
+        // faer zeroes the factor's values itself
+        let mut l = l.unwrap_or_else(|| vec![0.0; len]);
+        l.resize(len, 0.0);
+        let mut mem = match mem {
+            Some(m) => m,
+            None => MemBuffer::try_new(scratch_req)
+                .map_err(|e| LinalgError::Factorization(format!("{e:?}")))?,
+        };
         let ok = self
             .symbolic
             .factorize_numeric_llt(
@@ -360,13 +386,44 @@ impl CondensedPattern {
                 Default::default(),
             )
             .is_ok();
-        Ok(ok.then_some(l))
+        self.recycled
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .scratch = Some(mem);
+        if ok {
+            Ok(Some(l))
+        } else {
+            self.recycle(l);
+            Ok(None)
+        }
+    }
+
+    /// Keeps the values of a dropped factor for the next factorization.
+    pub(super) fn recycle(&self, l: Vec<f64>) {
+        let mut r = self.recycled.lock().unwrap_or_else(|e| e.into_inner());
+        if r.factors.len() < RECYCLED_FACTORS && l.len() == self.symbolic.len_val() {
+            r.factors.push(l);
+        }
     }
 
     /// Solves K_ff x = r in place with the numeric factor `l` of
     /// [`Self::numeric_llt`].
     pub(super) fn llt_solve(&self, l: &[f64], r: &mut [f64]) {
-        self.llt_solve_many(l, r, 1);
+        let SymbolicCholeskyRaw::Supernodal(sn) = self.symbolic.raw() else {
+            return self.llt_solve_many(l, r, 1);
+        };
+        let mut work = Vec::new();
+        match self.symbolic.perm() {
+            Some(perm) => {
+                let (fwd, inv) = perm.arrays();
+                let mut x: Vec<f64> = fwd.iter().map(|&f| r[f]).collect();
+                super::trisolve::llt_solve(sn, l, &mut x, &mut work);
+                for (ri, &k) in r.iter_mut().zip(inv) {
+                    *ri = x[k];
+                }
+            }
+            None => super::trisolve::llt_solve(sn, l, r, &mut work),
+        }
     }
 
     /// Solves K_ff X = R in place for `k` right-hand sides (R column-major,
@@ -408,6 +465,12 @@ pub(crate) struct CondensedFactor {
     l: Vec<f64>,
     /// Coupling values (K_fc and the prescribed rows).
     cpl: Vec<f64>,
+}
+
+impl Drop for CondensedFactor {
+    fn drop(&mut self) {
+        self.pattern.recycle(std::mem::take(&mut self.l));
+    }
 }
 
 impl CondensedFactor {
@@ -460,5 +523,126 @@ impl CondensedFactor {
             b[n + r] = (b[d] - kx) / p.coef[r];
         }
         b[..n].copy_from_slice(&x);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fem::{ModelOptions, Trajectory};
+    use crate::material::MaterialPresets;
+    use crate::mesh::box3d::box_tets;
+    use nalgebra::SMatrix;
+
+    /// A sweets material 1 box of tetrahedra (`cells` hexahedra of six)
+    /// with the nodes of the named faces prescribed, and its condensed
+    /// pattern with a step matrix factorized.
+    fn box_factor(
+        size: [f64; 3],
+        cells: [usize; 3],
+        faces: &[&str],
+    ) -> (Arc<CondensedPattern>, Vec<f64>, CondensedFactor) {
+        let mat = MaterialPresets::shipped()
+            .get("sweets-1-dual")
+            .unwrap()
+            .params;
+        let mesh = box_tets(size[0], size[1], size[2], cells[0], cells[1], cells[2]).unwrap();
+        let model = FeModel::new(mesh, vec![mat], vec![1250.0], ModelOptions::default()).unwrap();
+        let mut cons = ConstraintSet::new();
+        let g = cons.group("faces");
+        for set in faces {
+            for &nd in model.mesh.node_set(set) {
+                for k in 0..3 {
+                    cons.prescribe(nd * 3 + k, Trajectory::constant(0.0), g);
+                }
+            }
+        }
+        let p = Arc::new(CondensedPattern::new(&model, &cons).unwrap().unwrap());
+        let mut vals = Vec::new();
+        let id = SMatrix::<f64, 3, 3>::identity();
+        let (lam, mu) = model.lame[0];
+        p.assemble(&model, 1e4, &mut vals, |_, el, sc| {
+            el.add_tangent(&id, lam, mu, 2.0, None, &mut |r, c, v| sc.push(r, c, v))
+        });
+        let f = p.factor(&vals).unwrap().unwrap();
+        (p, vals, f)
+    }
+
+    /// K_ff x for the assembled lower triangle `vals` of `p` (independent
+    /// of any factor).
+    fn kff_mul(p: &CondensedPattern, vals: &[f64], x: &[f64]) -> Vec<f64> {
+        let mut y = vec![0.0; p.nf];
+        for c in 0..p.nf {
+            for k in p.col_ptr[c]..p.col_ptr[c + 1] {
+                let r = p.row_idx[k];
+                y[r] += vals[k] * x[c];
+                if r != c {
+                    y[c] += vals[k] * x[r];
+                }
+            }
+        }
+        y
+    }
+
+    /// The one-column supernodal solve (`trisolve`) solves K_ff x = b: its
+    /// residual is at rounding level, and it agrees with faer's general
+    /// solve, on the benchmark slab (top and bottom prescribed) and the
+    /// block of the 3D node scene (bottom only), with both the
+    /// run-time-selected and the portable kernel.
+    #[test]
+    fn supernodal_solve_matches_faer_and_has_a_small_residual() {
+        let slab = box_factor([0.058, 0.012, 0.0595], [12, 4, 18], &["bottom", "top"]);
+        let block = box_factor([0.03, 0.04, 0.03], [10, 10, 9], &["bottom"]);
+        for (p, vals, f) in [&slab, &block] {
+            let SymbolicCholeskyRaw::Supernodal(sn) = p.symbolic.raw() else {
+                panic!("the pattern of {} free dofs is not supernodal", p.nf);
+            };
+            let widths: Vec<usize> = (0..sn.n_supernodes())
+                .map(|s| sn.supernode_end()[s] - sn.supernode_begin()[s])
+                .collect();
+            let mut sorted = widths.clone();
+            sorted.sort_unstable();
+            println!(
+                "{} free dofs: {} supernodes, columns min {} median {} max {}",
+                p.nf,
+                sorted.len(),
+                sorted[0],
+                sorted[sorted.len() / 2],
+                sorted[sorted.len() - 1]
+            );
+            assert!(widths.iter().any(|w| w % 4 != 0) && widths.iter().any(|&w| w >= 8));
+            let b: Vec<f64> = (0..p.nf)
+                .map(|i| ((i * 7919) % 1000) as f64 / 1000.0 - 0.5)
+                .collect();
+            let mut reference = b.clone();
+            p.llt_solve_many(&f.l, &mut reference, 1);
+            let mut x = b.clone();
+            p.llt_solve(&f.l, &mut x);
+            // the portable kernel on the permuted vector
+            let (fwd, inv) = p.symbolic.perm().unwrap().arrays();
+            let mut xp: Vec<f64> = fwd.iter().map(|&k| b[k]).collect();
+            super::super::trisolve::llt_solve_portable(sn, &f.l, &mut xp, &mut Vec::new());
+            let x_portable: Vec<f64> = inv.iter().map(|&k| xp[k]).collect();
+            let norm = |v: &[f64]| v.iter().map(|a| a * a).sum::<f64>().sqrt();
+            let scale = norm(&reference);
+            for y in [&x, &x_portable] {
+                let diff: Vec<f64> = y.iter().zip(&reference).map(|(a, r)| a - r).collect();
+                assert!(
+                    norm(&diff) <= 1e-12 * scale,
+                    "differs from faer by {}",
+                    norm(&diff) / scale
+                );
+                let r: Vec<f64> = kff_mul(p, vals, y)
+                    .iter()
+                    .zip(&b)
+                    .map(|(k, b)| k - b)
+                    .collect();
+                assert!(
+                    norm(&r) <= 1e-10 * norm(&b),
+                    "relative residual {}",
+                    norm(&r) / norm(&b)
+                );
+            }
+        }
     }
 }

@@ -130,6 +130,12 @@ pub(crate) struct MaskedBase {
     last: Mutex<Option<[Vec<f64>; 4]>>,
 }
 
+impl Drop for MaskedBase {
+    fn drop(&mut self) {
+        self.pattern.recycle(std::mem::take(&mut self.l));
+    }
+}
+
 impl MaskedBase {
     /// Factorizes the assembled unmasked values `vals` of the unconstrained
     /// `pattern` with the dofs `prescribed` masked; `Ok(None)` if K_ff is
