@@ -77,6 +77,7 @@ use nalgebra::SMatrix;
 use std::sync::Arc;
 
 mod condensed;
+mod cpu;
 mod masked;
 mod ordering;
 mod rotation;
@@ -161,6 +162,28 @@ fn linear_next_state<const D: usize>(
         v: du.iter().map(|d| d * inv_h).collect(),
         branch,
         kappa: state.kappa,
+    }
+}
+
+/// Subtracts the decayed branch stresses' nodal forces
+/// Σ_e V_e B_eᵀ (a_1 σ_1 + a_2 σ_2) from `rhs` (the history term of the
+/// linear step's right-hand side, Eq. 3.30).
+fn subtract_history_force<const D: usize>(
+    model: &FeModel<D>,
+    state: &State,
+    coefs: &[RegionCoef],
+    rhs: &mut [f64],
+) {
+    let nv = FeModel::<D>::NV;
+    let mut hist = [0.0; 6];
+    for (e, el) in model.elements.iter().enumerate() {
+        let c = &coefs[el.region];
+        let s1 = &state.branch[(e * 2) * nv..(e * 2 + 1) * nv];
+        let s2 = &state.branch[(e * 2 + 1) * nv..(e * 2 + 2) * nv];
+        for k in 0..nv {
+            hist[k] = c.a[0] * s1[k] + c.a[1] * s2[k];
+        }
+        el.add_bt_sigma(&hist[..nv], -1.0, rhs);
     }
 }
 
@@ -574,10 +597,13 @@ impl ImplicitSolver {
             self.cache.entries.retain(|e| e.0 != key);
         }
         let id = SMatrix::<f64, D, D>::identity();
-        let f = Arc::new(self.build_factor(model, cons, h, |_, el, push| {
-            let (lam, mu) = model.lame[el.region];
-            el.add_tangent(&id, lam, mu, coefs[el.region].e_eff, None, push);
-        })?);
+        let scales: Vec<f64> = coefs.iter().map(|c| c.e_eff).collect();
+        let f = Arc::new(
+            self.build_factor(model, cons, h, Some(&scales), |_, el, push| {
+                let (lam, mu) = model.lame[el.region];
+                el.add_tangent(&id, lam, mu, coefs[el.region].e_eff, None, push);
+            })?,
+        );
         if let Factor::Masked { f: m, .. } = &*f {
             self.set_base((key.0, kappa), m.base().clone());
         }
@@ -653,12 +679,16 @@ impl ImplicitSolver {
     /// [`ElementData::add_tangent`]: by condensation and sparse Cholesky
     /// when every constraint row prescribes a distinct single dof and the
     /// condensed matrix is positive definite, else as the full KKT matrix by
-    /// sparse LU.
+    /// sparse LU. `linear_scales`: the step matrix is the linear one,
+    /// `element` = `add_tangent(I, λ̂, μ̂, linear_scales[region], None)`, and
+    /// the condensed paths assemble it from the pattern's unit-scale region
+    /// stiffnesses ([`CondensedPattern::assemble_linear`]).
     fn build_factor<const D: usize>(
         &mut self,
         model: &FeModel<D>,
         cons: &ConstraintSet,
         h: f64,
+        linear_scales: Option<&[f64]>,
         mut element: impl FnMut(usize, &super::ElementData<D>, &mut dyn FnMut(usize, usize, f64)),
     ) -> Result<Factor, LinalgError> {
         self.factorizations += 1;
@@ -667,9 +697,12 @@ impl ImplicitSolver {
             if let Some(rows) = Prescribed::of(cons, model.n_dofs()) {
                 if let Some(p) = self.full_pattern(model)? {
                     let mut vals = std::mem::take(&mut self.values);
-                    p.assemble(model, inv_h2, &mut vals, |e, el, sc| {
-                        element(e, el, &mut |r, c, v| sc.push(r, c, v))
-                    });
+                    match linear_scales {
+                        Some(k) => p.assemble_linear(model, inv_h2, k, &mut vals),
+                        None => p.assemble(model, inv_h2, &mut vals, |e, el, sc| {
+                            element(e, el, &mut |r, c, v| sc.push(r, c, v))
+                        }),
+                    }
                     let base = MaskedBase::factor(&p, &vals, &rows)?;
                     self.values = vals;
                     if let Some(base) = base {
@@ -683,9 +716,12 @@ impl ImplicitSolver {
         }
         if let Some(p) = self.pattern(model, cons)? {
             let mut vals = std::mem::take(&mut self.values);
-            p.assemble(model, inv_h2, &mut vals, |e, el, sc| {
-                element(e, el, &mut |r, c, v| sc.push(r, c, v))
-            });
+            match linear_scales {
+                Some(k) => p.assemble_linear(model, inv_h2, k, &mut vals),
+                None => p.assemble(model, inv_h2, &mut vals, |e, el, sc| {
+                    element(e, el, &mut |r, c, v| sc.push(r, c, v))
+                }),
+            }
             let f = p.factor(&vals)?;
             self.values = vals;
             if let Some(f) = f {
@@ -766,7 +802,6 @@ impl ImplicitSolver {
         f_ext: &[f64],
         coefs: &[RegionCoef],
     ) -> Result<(Vec<f64>, Vec<f64>), LinalgError> {
-        let nv = FeModel::<D>::NV;
         let n = model.n_dofs();
         let m = cons.len();
         let lu = self.factor(model, cons, h, state.kappa, coefs)?;
@@ -777,16 +812,7 @@ impl ImplicitSolver {
         for i in 0..n {
             rhs[i] += f_ext[i];
         }
-        let mut hist = vec![0.0; nv];
-        for (e, el) in model.elements.iter().enumerate() {
-            let c = &coefs[el.region];
-            let s1 = &state.branch[(e * 2) * nv..(e * 2 + 1) * nv];
-            let s2 = &state.branch[(e * 2 + 1) * nv..(e * 2 + 2) * nv];
-            for k in 0..nv {
-                hist[k] = c.a[0] * s1[k] + c.a[1] * s2[k];
-            }
-            el.add_bt_sigma(&hist, -1.0, &mut rhs[..n]);
-        }
+        subtract_history_force(model, state, coefs, &mut rhs[..n]);
         let t1 = state.t + h;
         for (r, row) in cons.rows.iter().enumerate() {
             let au: f64 = row.terms.iter().map(|&(d, c)| c * state.u[d]).sum();
@@ -934,7 +960,7 @@ impl ImplicitSolver {
             }
             if use_tangent {
                 if build_tangent {
-                    let f = Arc::new(self.build_factor(model, cons, h, |e, el, push| {
+                    let f = Arc::new(self.build_factor(model, cons, h, None, |e, el, push| {
                         let (lam, mu) = model.lame[el.region];
                         let (g, s) = &gs[e];
                         let geo = (measure == super::StrainMeasure::Green).then_some(&s[..nv]);

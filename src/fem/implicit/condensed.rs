@@ -37,13 +37,23 @@ use faer::sparse::linalg::cholesky::{
     factorize_symbolic_cholesky, CholeskySymbolicParams, LltRef, SymbolicCholesky,
     SymbolicCholeskyRaw, SymmetricOrdering,
 };
+use faer::sparse::linalg::SupernodalThreshold;
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
 use faer::{Conj, Par, Side};
+use nalgebra::SMatrix;
 use std::sync::{Arc, Mutex};
 
 /// Free dofs from which nested dissection is tried next to AMD (below it
 /// the analysis costs more than the fill it saves).
 const ND_MIN_DOFS: usize = 2000;
+
+/// Free dofs from which the factor is supernodal whatever faer's flop
+/// estimate says: on 2D meshes faer picks the simplicial form, whose solve
+/// reads a row index with every entry; the supernodal one (with the solve of
+/// `trisolve`) solves 35–40 % faster and factorizes faster from about
+/// 1,600 free dofs on, though its relaxed supernodes store 40 % more
+/// entries. Below, the two are alike.
+const SUPERNODAL_MIN_DOFS: usize = 1000;
 
 /// Marks an element-matrix entry that has no slot (upper triangle of K_ff).
 const NO_SLOT: u32 = u32::MAX;
@@ -89,6 +99,17 @@ pub(crate) struct CondensedPattern {
     /// 5 MB buffer costs a page fault per 4 kB on first touch (5 % of the
     /// 3D slab trial, which factorizes 33 times).
     recycled: Mutex<Recycled>,
+    /// The element part of the linear (Cauchy) step matrix at unit scale,
+    /// per region ([`Self::assemble_linear`]).
+    unit_stiffness: Mutex<Option<Arc<UnitStiffness>>>,
+}
+
+/// Σ_{e ∈ r} V_e B_eᵀ D̂_r B_e in a pattern's value slots for every region
+/// r, and the normalized Lamé constants (λ̂, μ̂) per region it was built
+/// with.
+struct UnitStiffness {
+    lame: Vec<(f64, f64)>,
+    regions: Vec<Vec<f64>>,
 }
 
 /// See [`CondensedPattern::recycled`].
@@ -99,7 +120,7 @@ struct Recycled {
 }
 
 /// Factor buffers kept for reuse per pattern.
-const RECYCLED_FACTORS: usize = 2;
+const RECYCLED_FACTORS: usize = 1;
 
 impl CondensedPattern {
     /// The pattern of `model` under `cons`, or `None` when some row is not a
@@ -241,7 +262,14 @@ impl CondensedPattern {
                 sym,
                 Side::Lower,
                 ordering,
-                CholeskySymbolicParams::default(),
+                if nf >= SUPERNODAL_MIN_DOFS {
+                    CholeskySymbolicParams {
+                        supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SUPERNODAL,
+                        ..Default::default()
+                    }
+                } else {
+                    CholeskySymbolicParams::default()
+                },
             )
             .map_err(|e| LinalgError::Factorization(format!("{e:?}")))
         };
@@ -285,6 +313,7 @@ impl CondensedPattern {
             symbolic,
             fill,
             recycled: Mutex::new(Recycled::default()),
+            unit_stiffness: Mutex::new(None),
         }))
     }
 
@@ -331,6 +360,73 @@ impl CondensedPattern {
             element(e, el, &mut sc);
             debug_assert_eq!(sc.k, per, "element {e} pushed {} entries", sc.k);
         }
+    }
+
+    /// Assembles the linear step matrix `mass_scale · M + Σ_r scale_r K̂_r`
+    /// into `vals`, with K̂_r = Σ_{e ∈ r} V_e Bᵀ D̂_r B the unit-scale
+    /// stiffness of region r (Eq. 3.30 with E_eff = `scales[r]`). The K̂_r
+    /// are assembled once (and again if the model's Lamé constants
+    /// change), so a new step size costs one pass over the value slots per
+    /// region instead of one over the elements. Equals [`Self::assemble`]
+    /// with [`ElementData::add_tangent`]`(I, λ̂, μ̂, scale_r, None)` up to
+    /// rounding.
+    pub fn assemble_linear<const D: usize>(
+        &self,
+        model: &FeModel<D>,
+        mass_scale: f64,
+        scales: &[f64],
+        vals: &mut Vec<f64>,
+    ) {
+        let unit = self.unit_stiffness(model);
+        vals.clear();
+        vals.resize(self.n_slots(), 0.0);
+        for &(s, m) in &self.mass_map {
+            vals[s as usize] += mass_scale * m;
+        }
+        for (k, &c) in unit.regions.iter().zip(scales) {
+            for (v, kk) in vals.iter_mut().zip(k) {
+                *v += c * kk;
+            }
+        }
+    }
+
+    /// The unit-scale region stiffnesses of `model` (built on first use or
+    /// when its Lamé constants differ from the cached ones).
+    fn unit_stiffness<const D: usize>(&self, model: &FeModel<D>) -> Arc<UnitStiffness> {
+        let mut cached = self
+            .unit_stiffness
+            .lock()
+            .unwrap_or_else(|e| e.into_inner());
+        if let Some(u) = cached.as_ref() {
+            if u.lame == model.lame {
+                return u.clone();
+            }
+        }
+        let id = SMatrix::<f64, D, D>::identity();
+        let n_regions = model.lame.len();
+        let used: Vec<bool> = (0..n_regions)
+            .map(|r| model.elements.iter().any(|el| el.region == r))
+            .collect();
+        let regions = (0..n_regions)
+            .map(|r| {
+                if !used[r] {
+                    return Vec::new();
+                }
+                let (lam, mu) = model.lame[r];
+                let mut k = Vec::new();
+                self.assemble(model, 0.0, &mut k, |_, el, sc| {
+                    let scale = if el.region == r { 1.0 } else { 0.0 };
+                    el.add_tangent(&id, lam, mu, scale, None, |i, j, v| sc.push(i, j, v))
+                });
+                k
+            })
+            .collect();
+        let u = Arc::new(UnitStiffness {
+            lame: model.lame.clone(),
+            regions,
+        });
+        *cached = Some(u.clone());
+        u
     }
 
     /// Factorizes the assembled values; `Ok(None)` if K_ff is not positive
@@ -532,7 +628,6 @@ mod tests {
     use crate::fem::{ModelOptions, Trajectory};
     use crate::material::MaterialPresets;
     use crate::mesh::box3d::box_tets;
-    use nalgebra::SMatrix;
 
     /// A sweets material 1 box of tetrahedra (`cells` hexahedra of six)
     /// with the nodes of the named faces prescribed, and its condensed
@@ -568,6 +663,34 @@ mod tests {
         (p, vals, f)
     }
 
+    /// A 2D rectangle of 40 × 30 cells (2,460 free dofs, bottom fixed),
+    /// factorized likewise (supernodal: above [`SUPERNODAL_MIN_DOFS`]).
+    fn rectangle_factor() -> (Arc<CondensedPattern>, Vec<f64>, CondensedFactor) {
+        use crate::mesh::structured::{rectangle, DiagonalPattern};
+        let mat = MaterialPresets::shipped()
+            .get("sweets-1-dual")
+            .unwrap()
+            .params;
+        let mesh = rectangle(0.04, 0.03, 40, 30, DiagonalPattern::default()).unwrap();
+        let model = FeModel::new(mesh, vec![mat], vec![1250.0], ModelOptions::default()).unwrap();
+        let mut cons = ConstraintSet::new();
+        let g = cons.group("bottom");
+        for &nd in model.mesh.node_set("bottom") {
+            for k in 0..2 {
+                cons.prescribe(nd * 2 + k, Trajectory::constant(0.0), g);
+            }
+        }
+        let p = Arc::new(CondensedPattern::new(&model, &cons).unwrap().unwrap());
+        let mut vals = Vec::new();
+        let id = SMatrix::<f64, 2, 2>::identity();
+        let (lam, mu) = model.lame[0];
+        p.assemble(&model, 1e4, &mut vals, |_, el, sc| {
+            el.add_tangent(&id, lam, mu, 2.0, None, &mut |r, c, v| sc.push(r, c, v))
+        });
+        let f = p.factor(&vals).unwrap().unwrap();
+        (p, vals, f)
+    }
+
     /// K_ff x for the assembled lower triangle `vals` of `p` (independent
     /// of any factor).
     fn kff_mul(p: &CondensedPattern, vals: &[f64], x: &[f64]) -> Vec<f64> {
@@ -586,14 +709,15 @@ mod tests {
 
     /// The one-column supernodal solve (`trisolve`) solves K_ff x = b: its
     /// residual is at rounding level, and it agrees with faer's general
-    /// solve, on the benchmark slab (top and bottom prescribed) and the
-    /// block of the 3D node scene (bottom only), with both the
+    /// solve, on the benchmark slab (top and bottom prescribed), the block
+    /// of the 3D node scene (bottom only) and a 2D rectangle, with both the
     /// run-time-selected and the portable kernel.
     #[test]
     fn supernodal_solve_matches_faer_and_has_a_small_residual() {
         let slab = box_factor([0.058, 0.012, 0.0595], [12, 4, 18], &["bottom", "top"]);
         let block = box_factor([0.03, 0.04, 0.03], [10, 10, 9], &["bottom"]);
-        for (p, vals, f) in [&slab, &block] {
+        let plane = rectangle_factor();
+        for (p, vals, f) in [&slab, &block, &plane] {
             let SymbolicCholeskyRaw::Supernodal(sn) = p.symbolic.raw() else {
                 panic!("the pattern of {} free dofs is not supernodal", p.nf);
             };
@@ -643,6 +767,55 @@ mod tests {
                     norm(&r) / norm(&b)
                 );
             }
+        }
+    }
+
+    /// The linear step matrix from the cached unit-scale region
+    /// stiffnesses equals the element-by-element assembly, on a box of two
+    /// materials (the lower half of its tetrahedra region 1), and is
+    /// rebuilt when the model's Lamé constants change.
+    #[test]
+    fn linear_assembly_from_region_stiffnesses_equals_element_assembly() {
+        let presets = MaterialPresets::shipped();
+        let m0 = presets.get("sweets-1-dual").unwrap().params;
+        let m1 = presets.get("clay-red-08-sumc").unwrap().params;
+        let mut mesh = box_tets(0.03, 0.02, 0.03, 4, 3, 4).unwrap();
+        let ne = mesh.n_elements();
+        for e in 0..ne / 2 {
+            mesh.regions[e] = 1;
+        }
+        let opts = ModelOptions::default();
+        let mut model = FeModel::new(mesh, vec![m0, m1], vec![1250.0, 1800.0], opts).unwrap();
+        let mut cons = ConstraintSet::new();
+        let g = cons.group("bottom");
+        for &nd in model.mesh.node_set("bottom") {
+            for k in 0..3 {
+                cons.prescribe(nd * 3 + k, Trajectory::constant(0.0), g);
+            }
+        }
+        let p = CondensedPattern::new(&model, &cons).unwrap().unwrap();
+        let id = SMatrix::<f64, 3, 3>::identity();
+        for round in 0..2 {
+            let scales = [2.5e4, 7.0e3];
+            let (mass, lame) = (3.0e3, model.lame.clone());
+            let mut by_element = Vec::new();
+            p.assemble(&model, mass, &mut by_element, |_, el, sc| {
+                let (lam, mu) = lame[el.region];
+                el.add_tangent(&id, lam, mu, scales[el.region], None, |i, j, v| {
+                    sc.push(i, j, v)
+                })
+            });
+            let mut by_region = Vec::new();
+            p.assemble_linear(&model, mass, &scales, &mut by_region);
+            let big = by_element.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+            assert!(big > 0.0);
+            let worst = by_element
+                .iter()
+                .zip(&by_region)
+                .fold(0.0f64, |a, (x, y)| a.max((x - y).abs()));
+            assert!(worst <= 1e-13 * big, "round {round}: {worst} of {big}");
+            // other Lamé constants for region 1: the cache must follow
+            model.lame[1] = (model.lame[1].0 * 0.5, model.lame[1].1 * 1.5);
         }
     }
 }

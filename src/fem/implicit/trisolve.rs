@@ -20,8 +20,8 @@
 //! streaming reads of it, 17 % less than faer's solve (README, Speed). The
 //! column updates and dot products run four columns at a time, so that
 //! the work vector is read once per four columns of L. On x86-64 the
-//! kernels are compiled a second time with AVX2 and FMA and chosen at run
-//! time.
+//! kernels run in a copy compiled with AVX2 and FMA where the CPU has them
+//! ([`super::cpu`]).
 
 use faer::sparse::linalg::cholesky::supernodal::SymbolicSupernodalCholesky;
 
@@ -34,31 +34,15 @@ pub(crate) fn llt_solve(
     x: &mut [f64],
     work: &mut Vec<f64>,
 ) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
-        {
-            // SAFETY: the CPU has the features the function is compiled for.
-            unsafe { llt_solve_avx2(sym, l, x, work) };
-            return;
-        }
-    }
-    llt_solve_portable(sym, l, x, work);
+    super::cpu::dispatch(
+        #[inline(always)]
+        || llt_solve_generic(sym, l, x, work),
+    );
 }
 
 /// [`llt_solve`] compiled for the baseline target (no run-time dispatch).
+#[cfg(test)]
 pub(crate) fn llt_solve_portable(
-    sym: &SymbolicSupernodalCholesky<usize>,
-    l: &[f64],
-    x: &mut [f64],
-    work: &mut Vec<f64>,
-) {
-    llt_solve_generic(sym, l, x, work);
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn llt_solve_avx2(
     sym: &SymbolicSupernodalCholesky<usize>,
     l: &[f64],
     x: &mut [f64],
