@@ -623,38 +623,45 @@ impl CondensedFactor {
 }
 
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     use super::*;
     use crate::fem::{ModelOptions, Trajectory};
     use crate::material::MaterialPresets;
     use crate::mesh::box3d::box_tets;
 
-    /// A sweets material 1 box of tetrahedra (`cells` hexahedra of six)
-    /// with the nodes of the named faces prescribed, and its condensed
-    /// pattern with a step matrix factorized.
-    fn box_factor(
-        size: [f64; 3],
-        cells: [usize; 3],
-        faces: &[&str],
-    ) -> (Arc<CondensedPattern>, Vec<f64>, CondensedFactor) {
+    /// Sweets material 1 on `mesh` with every dof of the nodes of the
+    /// named node sets prescribed (also used by the ordering tests).
+    pub(in crate::fem::implicit) fn fixed_model<const D: usize>(
+        mesh: crate::mesh::Mesh<D>,
+        sets: &[&str],
+    ) -> (FeModel<D>, ConstraintSet) {
         let mat = MaterialPresets::shipped()
             .get("sweets-1-dual")
             .unwrap()
             .params;
-        let mesh = box_tets(size[0], size[1], size[2], cells[0], cells[1], cells[2]).unwrap();
         let model = FeModel::new(mesh, vec![mat], vec![1250.0], ModelOptions::default()).unwrap();
         let mut cons = ConstraintSet::new();
-        let g = cons.group("faces");
-        for set in faces {
+        let g = cons.group("fixed");
+        for set in sets {
             for &nd in model.mesh.node_set(set) {
-                for k in 0..3 {
-                    cons.prescribe(nd * 3 + k, Trajectory::constant(0.0), g);
+                for k in 0..D {
+                    cons.prescribe(nd * D + k, Trajectory::constant(0.0), g);
                 }
             }
         }
+        (model, cons)
+    }
+
+    /// [`fixed_model`] and its condensed pattern with a step matrix
+    /// (M·10⁴ + 2 K̂) factorized.
+    fn factorized<const D: usize>(
+        mesh: crate::mesh::Mesh<D>,
+        sets: &[&str],
+    ) -> (Arc<CondensedPattern>, Vec<f64>, CondensedFactor) {
+        let (model, cons) = fixed_model(mesh, sets);
         let p = Arc::new(CondensedPattern::new(&model, &cons).unwrap().unwrap());
         let mut vals = Vec::new();
-        let id = SMatrix::<f64, 3, 3>::identity();
+        let id = SMatrix::<f64, D, D>::identity();
         let (lam, mu) = model.lame[0];
         p.assemble(&model, 1e4, &mut vals, |_, el, sc| {
             el.add_tangent(&id, lam, mu, 2.0, None, &mut |r, c, v| sc.push(r, c, v))
@@ -663,32 +670,22 @@ mod tests {
         (p, vals, f)
     }
 
+    /// A box of tetrahedra (`cells` hexahedra of six), [`factorized`].
+    fn box_factor(
+        size: [f64; 3],
+        cells: [usize; 3],
+        faces: &[&str],
+    ) -> (Arc<CondensedPattern>, Vec<f64>, CondensedFactor) {
+        let mesh = box_tets(size[0], size[1], size[2], cells[0], cells[1], cells[2]).unwrap();
+        factorized(mesh, faces)
+    }
+
     /// A 2D rectangle of 40 × 30 cells (2,460 free dofs, bottom fixed),
-    /// factorized likewise (supernodal: above [`SUPERNODAL_MIN_DOFS`]).
+    /// [`factorized`] (supernodal: above [`SUPERNODAL_MIN_DOFS`]).
     fn rectangle_factor() -> (Arc<CondensedPattern>, Vec<f64>, CondensedFactor) {
         use crate::mesh::structured::{rectangle, DiagonalPattern};
-        let mat = MaterialPresets::shipped()
-            .get("sweets-1-dual")
-            .unwrap()
-            .params;
         let mesh = rectangle(0.04, 0.03, 40, 30, DiagonalPattern::default()).unwrap();
-        let model = FeModel::new(mesh, vec![mat], vec![1250.0], ModelOptions::default()).unwrap();
-        let mut cons = ConstraintSet::new();
-        let g = cons.group("bottom");
-        for &nd in model.mesh.node_set("bottom") {
-            for k in 0..2 {
-                cons.prescribe(nd * 2 + k, Trajectory::constant(0.0), g);
-            }
-        }
-        let p = Arc::new(CondensedPattern::new(&model, &cons).unwrap().unwrap());
-        let mut vals = Vec::new();
-        let id = SMatrix::<f64, 2, 2>::identity();
-        let (lam, mu) = model.lame[0];
-        p.assemble(&model, 1e4, &mut vals, |_, el, sc| {
-            el.add_tangent(&id, lam, mu, 2.0, None, &mut |r, c, v| sc.push(r, c, v))
-        });
-        let f = p.factor(&vals).unwrap().unwrap();
-        (p, vals, f)
+        factorized(mesh, &["bottom"])
     }
 
     /// K_ff x for the assembled lower triangle `vals` of `p` (independent

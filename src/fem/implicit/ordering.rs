@@ -125,25 +125,12 @@ fn dissect<const D: usize>(
 mod tests {
     use super::super::condensed::CondensedPattern;
     use super::*;
-    use crate::fem::{ConstraintSet, ModelOptions, Trajectory};
-    use crate::material::MaterialPresets;
+    use crate::fem::ConstraintSet;
     use crate::mesh::box3d::box_tets;
 
     /// `mesh` of the sweets material 1, bottom fixed.
     fn bottom_fixed<const D: usize>(mesh: crate::mesh::Mesh<D>) -> (FeModel<D>, ConstraintSet) {
-        let mat = MaterialPresets::shipped()
-            .get("sweets-1-dual")
-            .unwrap()
-            .params;
-        let model = FeModel::new(mesh, vec![mat], vec![1250.0], ModelOptions::default()).unwrap();
-        let mut cons = ConstraintSet::new();
-        let g = cons.group("bottom");
-        for &nd in model.mesh.node_set("bottom") {
-            for k in 0..D {
-                cons.prescribe(nd * D + k, Trajectory::constant(0.0), g);
-            }
-        }
-        (model, cons)
+        super::super::condensed::tests::fixed_model(mesh, &["bottom"])
     }
 
     /// The 30 × 40 × 30 mm block of the 3D node scene (5,400 tetrahedra).
