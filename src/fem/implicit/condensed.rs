@@ -455,9 +455,6 @@ impl CondensedPattern {
             vals_ff,
         );
         let len = self.symbolic.len_val();
-        let scratch_req = self
-            .symbolic
-            .factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default());
         let (l, mem) = {
             let mut r = self.recycled.lock().unwrap_or_else(|e| e.into_inner());
             (r.factors.pop(), r.scratch.take())
@@ -467,8 +464,11 @@ impl CondensedPattern {
         l.resize(len, 0.0);
         let mut mem = match mem {
             Some(m) => m,
-            None => MemBuffer::try_new(scratch_req)
-                .map_err(|e| LinalgError::Factorization(format!("{e:?}")))?,
+            None => MemBuffer::try_new(
+                self.symbolic
+                    .factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()),
+            )
+            .map_err(|e| LinalgError::Factorization(format!("{e:?}")))?,
         };
         let ok = self
             .symbolic
