@@ -434,6 +434,55 @@ fn physics_thread_applies_commands_counts_and_resets() {
     h.thread.join().unwrap();
 }
 
+/// Lockstep stamps stay on the step grid over a long run although the
+/// simulation sums its time (`t += h`, as the toy and the hand do): after
+/// 200 000 steps of 1 ms that sum has drifted far enough that rounding it
+/// to nanoseconds misses k·h (checked here, so the test can fail), and
+/// every published stamp must still be exactly k·1 000 000 ns with k the
+/// step count.
+#[test]
+fn lockstep_stamps_stay_on_the_step_grid_over_a_long_run() {
+    let mut cfg = NodeConfig::default();
+    cfg.clock.mode = ClockMode::Lockstep;
+    cfg.clock.physics_rate = 1000.0;
+    cfg.clock.publish_rate = 1.0;
+    cfg.clock.mesh_rate = 1.0;
+    let h = cfg.step();
+    let h_ns = 1_000_000;
+    let n_pub = 200;
+    // the naive sum, as the simulation keeps it
+    let (mut t, mut off_grid) = (0.0_f64, 0);
+    for k in 1..=1000 * n_pub {
+        t += h;
+        if k % 1000 == 0 && (t * 1e9).round() as i64 != k as i64 * h_ns {
+            off_grid += 1;
+        }
+    }
+    assert!(
+        off_grid > 0,
+        "the summed time never left the grid: the test cannot fail"
+    );
+
+    let (tx, mut rx) = tokio::sync::mpsc::channel(4);
+    let ph = spawn_physics(Box::new(ToyGripper::new()), &cfg, tx, vec![]).unwrap();
+    let mut seen = 0;
+    while seen <= n_pub {
+        match rx.blocking_recv() {
+            Some(PhysicsOutput::Snapshot(p)) => {
+                let k = p.snapshot.step as i64;
+                assert_eq!(p.stamp_ns, k * h_ns, "stamp of step {k}");
+                assert_eq!(p.snapshot.time, k as f64 * h, "time of step {k}");
+                seen += 1;
+            }
+            other => panic!("{other:?}"),
+        }
+    }
+    ph.stop.store(true, std::sync::atomic::Ordering::Relaxed);
+    drop(rx);
+    ph.thread.join().unwrap();
+    eprintln!("{off_grid} of {n_pub} summed times rounded off the grid; every stamp on it");
+}
+
 #[test]
 fn names_resolve_to_absolute_dds_topics_as_rcl_does() {
     use rheograsp::node::ros::resolve_name;

@@ -183,6 +183,16 @@ fn wall_ns() -> i64 {
         .unwrap_or(0)
 }
 
+/// The node steps by a fixed `h` from time 0 (start and reset), so its
+/// simulation time is k·h. A simulation that sums `t += h` drifts from that
+/// by about k·ε·t: 4 ns after 180 000 steps of 1 ms, enough for a lockstep
+/// stamp `round(t·1e9)` to miss the step grid by 1 ns. Snapping `t` to the
+/// nearest k·h removes the drift (it is far below h/2), so every lockstep
+/// stamp and iceoryx2 `stamp_ns` is the step time rounded to the nanosecond.
+pub fn on_step_grid(t: f64, h: f64) -> f64 {
+    (t / h).round() * h
+}
+
 struct ActiveTrajectory {
     seq: u64,
     trajectory: Trajectory,
@@ -401,7 +411,8 @@ impl Loop<'_> {
     }
 
     fn run(&mut self, hooks: &mut [Box<dyn StepHook>]) {
-        let first = self.sim.snapshot();
+        let mut first = self.sim.snapshot();
+        first.time = on_step_grid(first.time, self.h);
         self.positions.clone_from(&first.joint_position);
         let mut sim_time = first.time;
         let stamp = self.clock_ns(sim_time);
@@ -435,7 +446,7 @@ impl Loop<'_> {
             self.follow_trajectory(sim_time);
 
             let t0 = Instant::now();
-            let snap = match self.sim.step(self.h) {
+            let mut snap = match self.sim.step(self.h) {
                 Ok(s) => s,
                 Err(e) => {
                     log::error!("{e}");
@@ -450,6 +461,7 @@ impl Loop<'_> {
             self.stats
                 .window_step_max_ns
                 .fetch_max(dt, Ordering::Relaxed);
+            snap.time = on_step_grid(snap.time, self.h);
             sim_time = snap.time;
             self.positions.clone_from(&snap.joint_position);
             let stamp = self.clock_ns(sim_time);
