@@ -187,9 +187,9 @@ fn wall_ns() -> i64 {
 /// simulation time is k·h. A simulation that sums `t += h` drifts from that
 /// by up to about k·ε·t: 0.5 ns after 180 957 steps of 1 ms (seen in CI),
 /// enough for a lockstep stamp `round(t·1e9)` to miss the step grid by
-/// 1 ns. Snapping `t` to the
-/// nearest k·h removes the drift (it is far below h/2), so every lockstep
-/// stamp and iceoryx2 `stamp_ns` is the step time rounded to the nanosecond.
+/// 1 ns. Snapping `t` to the nearest k·h removes the drift (it is far below
+/// h/2), so every lockstep stamp and iceoryx2 `stamp_ns` is the step time
+/// rounded to the nanosecond.
 pub fn on_step_grid(t: f64, h: f64) -> f64 {
     (t / h).round() * h
 }
